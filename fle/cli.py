@@ -1,0 +1,231 @@
+"""The ``fle`` command: train, eval, list, bench. Bad input is one line and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import shutil
+import sys
+from pathlib import Path
+
+from fle.config import PRESETS, Config, ConfigError, build_config, load_yaml, to_dict
+
+EXIT_BAD_INPUT = 2
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, not argparse's usage block
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def field_help() -> str:
+    lines = ["settings (YAML keys and --set KEY=VALUE):"]
+    for f in dataclasses.fields(Config):
+        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
+        lines.append(f"  {f.name} (default {default!r}): {f.metadata['doc']}")
+    lines.append("  env.<key>: a setting of the environment (see `fle list --env NAME`)")
+    return "\n".join(lines)
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="fle", description="Feudal Latent-space Exploration for multi-agent RL.")
+    sub = p.add_subparsers(dest="command", parser_class=Parser, required=True)
+
+    t = sub.add_parser("train", help="train a run", epilog=field_help(),
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    t.add_argument("--env")
+    t.add_argument("--agents", type=str)
+    t.add_argument("--algo")
+    t.add_argument("--preset")
+    t.add_argument("--steps", type=str)
+    t.add_argument("--seed", type=str)
+    t.add_argument("--out")
+    t.add_argument("--device")
+    t.add_argument("--config", help="YAML file of settings")
+    t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting")
+    t.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    t.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
+    t.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    e = sub.add_parser("eval", help="evaluate a run's checkpoint")
+    e.add_argument("run_dir")
+    e.add_argument("--episodes", type=str, default="20")
+    e.add_argument("--seed", type=str, default="12345")
+    e.add_argument("--latent", choices=["sample", "mean"], help="FLE: sample z_g (default: the run's eval_latent) or z_g = mu")
+    e.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
+
+    ls = sub.add_parser("list", help="registered environments, algorithms and presets")
+    ls.add_argument("--env", help="also list this environment's settings")
+
+    b = sub.add_parser("bench", help="benchmarks (env speed, trainer speed)")
+    b.add_argument("what", choices=["env", "train"])
+    b.add_argument("rest", nargs=argparse.REMAINDER)
+    return p
+
+
+def parse_int(name: str, value: str, minimum: int = 0) -> int:
+    try:
+        v = int(value)
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: got {value!r}, expected an integer") from None
+    if v < minimum:
+        raise ConfigError(f"{name}: got {v}, must be >= {minimum}")
+    return v
+
+
+def parse_sets(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set: got {item!r}, expected KEY=VALUE")
+        out[key.strip()] = value
+    return out
+
+
+def config_from_args(args) -> Config:
+    layers = []
+    if args.config:
+        layers.append(load_yaml(args.config))
+    flags = {k: getattr(args, k) for k in ("env", "agents", "algo", "preset", "steps", "seed", "out", "device")
+             if getattr(args, k) is not None}
+    if args.no_progress:
+        flags["progress"] = False
+    layers.append(flags)
+    layers.append(parse_sets(args.set))
+    return build_config(*layers)
+
+
+def cmd_train(args) -> int:
+    from fle.runs import RunError, RunFolder
+    from fle.training import make_env, resolve_device, train
+
+    if args.resume:
+        run = RunFolder(args.resume)
+        saved = run.read_config()
+        cfg = build_config(saved, {k: v for k, v in parse_sets(args.set).items()})
+        if to_dict(cfg) != to_dict(build_config(saved)):
+            raise ConfigError("--resume continues a run with its own config; --set cannot change it")
+        if not run.latest.exists():
+            raise RunError(f"'{run.path}' has no checkpoint to resume from")
+    else:
+        cfg = config_from_args(args)
+        out = Path(cfg.out or f"runs/{cfg.env.replace(':', '_').replace('/', '_')}-{cfg.algo}-n{cfg.agents}-s{cfg.seed}")
+        run = RunFolder(out)
+        if run.exists() and not args.overwrite:
+            raise RunError(f"'{out}' already holds a run: pass --resume {out} to continue it or --overwrite to replace it")
+        resolve_device(cfg.device)
+        make_env(cfg, 1, cfg.seed).close()  # settings the env rejects fail here, before any folder exists
+        check_writable(out)
+        if args.overwrite and out.exists():
+            shutil.rmtree(out)
+        out.mkdir(parents=True, exist_ok=True)
+        from fle.runs import atomic_write_text
+        import yaml
+
+        atomic_write_text(run.config, yaml.safe_dump(to_dict(cfg), sort_keys=False))
+    row = train(cfg, run, resume=bool(args.resume))
+    print(f"run folder: {run.path}")
+    if row.get("eval/return_mean") == row.get("eval/return_mean"):
+        print(f"final eval return: {row['eval/return_mean']:.2f} ± {row['eval/return_se']:.2f} "
+              f"over {cfg.eval_episodes} episodes")
+    return 0
+
+
+def check_writable(out: Path) -> None:
+    from fle.runs import RunError
+
+    probe = out if out.exists() else next((p for p in out.parents if p.exists()), Path("."))
+    if not probe.is_dir():
+        raise RunError(f"--out: '{probe}' is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise RunError(f"--out: '{probe}' is not writable")
+
+
+def cmd_eval(args) -> int:
+    import torch
+
+    from fle.runs import RunFolder, atomic_write_text, load_checkpoint
+    from fle.training import evaluate, make_env, make_learner, resolve_device
+
+    episodes = parse_int("--episodes", args.episodes, 1)
+    seed = parse_int("--seed", args.seed, 0)
+    run = RunFolder(args.run_dir)
+    cfg = build_config(run.read_config())
+    path = run.best if args.checkpoint == "best" else run.latest
+    state = load_checkpoint(path)
+    env = make_env(cfg, 1, seed)
+    learner = make_learner(cfg, env, resolve_device(cfg.device))
+    env.close()
+    try:
+        learner.load_full_state(state["learner"])
+    except (KeyError, RuntimeError, ValueError) as exc:
+        from fle.runs import RunError
+
+        raise RunError(f"checkpoint '{path}' does not match this run's config ({type(exc).__name__})") from None
+    latent = args.latent or cfg.eval_latent
+    with torch.no_grad():
+        result = evaluate(learner, cfg, episodes, seed=seed, latent=latent)
+    result.update({"checkpoint": str(path), "seed": seed, "env_steps": state["counters"]["env_steps"]})
+    atomic_write_text(run.path / "eval.json", json.dumps(result, indent=2) + "\n")
+    print(f"return: {result['return_mean']:.2f} ± {result['return_se']:.2f} over {episodes} episodes")
+    for k, v in result["stats"].items():
+        print(f"{k}: {v:.4g}")
+    return 0
+
+
+def cmd_list(args) -> int:
+    from fle.algos import ALGOS
+    from fle.envs.registry import env_names, get_env_spec
+
+    print("environments:")
+    for name in env_names():
+        spec = get_env_spec(name)
+        hi = "any" if spec.max_agents is None else spec.max_agents
+        print(f"  {name:12s} agents {spec.min_agents}..{hi}; presets: default, {', '.join(spec.presets)}; {spec.description}")
+    print("  pettingzoo:<module path>  any PettingZoo ParallelEnv with Box actions, e.g. pettingzoo:pettingzoo.sisl.multiwalker_v9")
+    print("algorithms:")
+    for name, spec in ALGOS.items():
+        print(f"  {name:12s} {spec.description}")
+    print("presets:")
+    for name in PRESETS:
+        print(f"  {name}")
+    if args.env:
+        spec = get_env_spec(args.env)
+        print(f"settings of {args.env} (--set env.<key>=<value>):")
+        if spec.settings is None:
+            print("  (passed through to the environment unchecked)")
+        else:
+            for f in dataclasses.fields(spec.settings):
+                print(f"  {f.name} (default {f.default!r}): {f.metadata.get('doc', '')}")
+    return 0
+
+
+def cmd_bench(args) -> int:
+    if args.what == "env":
+        from fle.bench.env_bench import main
+    else:
+        from fle.bench.train_bench import main
+    return main(args.rest)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from fle.envs.registry import EnvError
+    from fle.runs import RunError
+
+    try:
+        args = build_parser().parse_args(argv)
+        return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench}[args.command](args)
+    except (UsageError, ConfigError, EnvError, RunError) as exc:
+        print(f"error: {exc}" if not str(exc).startswith("fle") else str(exc), file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+def entry() -> None:
+    sys.exit(main())

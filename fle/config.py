@@ -1,0 +1,298 @@
+"""One typed, validated configuration that is also the command line.
+
+Every field carries a docstring (``doc``) and its allowed values; values arriving from YAML or
+from ``--set key=value`` strings are coerced and checked here, before any training starts, and a
+bad one raises :class:`ConfigError` naming the field and what it accepts. Derived values (the
+run folder name, the resolved device) are computed by the trainer, never written back here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import yaml
+
+
+class ConfigError(ValueError):
+    """One line for the user: which setting is wrong and what it accepts."""
+
+
+def F(default, doc: str, *, min=None, max=None, min_exclusive: bool = False, choices=None):
+    """A config field with its documentation and bounds."""
+    meta = {"doc": doc, "min": min, "max": max, "min_exclusive": min_exclusive, "choices": choices}
+    if isinstance(default, (list, dict, tuple)):
+        return field(default_factory=lambda d=default: type(d)(d), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+def _type_name(tp) -> str:
+    origin = typing.get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    if origin in (tuple, list):
+        return "a list of integers"
+    if origin is typing.Union:
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _type_name(args[0]) + " or null"
+    return {int: "an integer", float: "a number", bool: "true or false", str: "a string"}.get(tp, str(tp))
+
+
+def _coerce(name: str, tp, value):
+    """Convert ``value`` (maybe a CLI string) to ``tp`` or raise ConfigError."""
+    origin = typing.get_origin(tp)
+    bad = ConfigError(f"{name}: got {value!r}, expected {_type_name(tp)}")
+    if origin is typing.Union or origin is getattr(__import__("types"), "UnionType", None):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None or (isinstance(value, str) and value.strip().lower() in ("null", "none", "")):
+            return None
+        return _coerce(name, args[0], value)
+    if isinstance(value, str) and tp is not str:
+        try:
+            value = yaml.safe_load(value)
+        except yaml.YAMLError:
+            raise bad from None
+    if origin is Literal:
+        if value not in typing.get_args(tp):
+            raise bad
+        return value
+    if origin in (tuple, list):
+        if isinstance(value, int) and not isinstance(value, bool):
+            value = [value]
+        if not isinstance(value, (list, tuple)) or not all(
+            isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in value
+        ):
+            raise ConfigError(f"{name}: got {value!r}, expected a list of positive integers, e.g. [64, 64]")
+        return tuple(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise bad
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+            raise bad
+        return int(value)
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ConfigError(f"{name}: got {value!r}, expected a finite number")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise bad
+        return value
+    if tp is dict or typing.get_origin(tp) is dict:
+        if not isinstance(value, dict):
+            raise bad
+        return dict(value)
+    raise bad
+
+
+def _check_bounds(name: str, f: dataclasses.Field, value) -> None:
+    m = f.metadata
+    if value is None:
+        return
+    if m.get("choices") is not None and value not in m["choices"]:
+        raise ConfigError(f"{name}: got {value!r}, expected one of {', '.join(map(str, m['choices']))}")
+    lo, hi = m.get("min"), m.get("max")
+    if lo is not None and (value < lo or (m.get("min_exclusive") and value == lo)):
+        op = ">" if m.get("min_exclusive") else ">="
+        raise ConfigError(f"{name}: got {value!r}, must be {op} {lo}")
+    if hi is not None and value > hi:
+        raise ConfigError(f"{name}: got {value!r}, must be <= {hi}")
+
+
+def coerce_fields(cls, values: dict[str, Any], prefix: str = ""):
+    """Build dataclass ``cls`` from ``values``, coercing and checking every field."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    for key in values:
+        if key not in fields:
+            raise ConfigError(
+                f"unknown setting '{prefix}{key}': valid {prefix or ''}settings are "
+                f"{', '.join(prefix + k for k in sorted(fields))}"
+            )
+    kwargs = {}
+    for key, value in values.items():
+        kwargs[key] = _coerce(prefix + key, hints[key], value)
+        _check_bounds(prefix + key, fields[key], kwargs[key])
+    try:
+        obj = cls(**kwargs)
+    except ConfigError:
+        raise
+    for name, f in fields.items():  # defaults are checked too: a preset may have set them
+        if name not in kwargs:
+            _check_bounds(prefix + name, f, getattr(obj, name))
+    return obj
+
+
+Algo = str
+Device = str
+
+
+@dataclass
+class Config:
+    """Everything a training run depends on. ``fle train --help`` lists these fields."""
+
+    # -- what to run -------------------------------------------------------------------------
+    env: str = F("multiwalker", "Environment name (see `fle list`), or 'pettingzoo:<module path>'.")
+    agents: int = F(2, "Number of agents.", min=1)
+    algo: str = F("fle", "Algorithm: fle, fle_indep, maddpg or ps_ddpg (see `fle list`).")
+    preset: str = F("cpu", "Hyperparameter preset: 'cpu' (default, small and fast) or 'paper'.")
+    env_preset: str = F("paper", "Environment preset (see `fle list`); 'default' for the env's own defaults.")
+    steps: int = F(20_000, "Environment steps to train for (summed over the n_envs copies).", min=1)
+    seed: int = F(0, "Seed of every random generator (Python, NumPy, torch, environments).", min=0)
+    out: str = F("", "Run folder; empty means runs/<env>-<algo>-n<agents>-s<seed>.")
+    device: str = F("auto", "Torch device: auto (CUDA when present, else CPU), cpu, cuda, cuda:N.")
+    env_settings: dict = F({}, "Environment settings, given as env.<key>=<value>.")
+
+    # -- networks (Sec. 4.2) -------------------------------------------------------------------
+    actor_hidden: tuple[int, ...] = F((64, 64), "Actor hidden layer sizes (paper: [512, 128]).")
+    critic_hidden: tuple[int, ...] = F((128, 128), "Critic hidden layer sizes (paper: [1024, 512, 256]).")
+    commander_hidden: tuple[int, ...] = F((128, 128), "Feudal commander hidden sizes (paper: as the critic).")
+    latent_dim: int = F(15, "Dimension n of the shared latent z_g (Eq. 4; paper: 15).", min=1)
+    local_latent_dim: int = F(15, "Dimension of each agent's local latent z_i = pi_theta1(o_i, z_g) (Eq. 6).", min=1)
+    local_latent_hidden: tuple[int, ...] = F((64,), "Hidden sizes of pi_theta1, the per-agent latent encoder.")
+    init: str = F("normal", "Weight init: 'normal' (paper: random normal, std = init_gain/sqrt(fan_in)) or 'torch'.",
+                  choices=("normal", "torch"))
+    init_gain: float = F(1.0, "Gain of the normal init: std = init_gain / sqrt(fan_in).", min=0.0, min_exclusive=True)
+
+    # -- optimisation (Eq. 7-10) -------------------------------------------------------------
+    actor_lr: float = F(1e-4, "Adam learning rate of the actors (paper: 1e-4).", min=0.0, min_exclusive=True)
+    critic_lr: float = F(1e-3, "Adam learning rate of the critics (paper: 1e-3).", min=0.0, min_exclusive=True)
+    commander_lr: float | None = F(None, "Adam learning rate of the commander; null means actor_lr.",
+                                   min=0.0, min_exclusive=True)
+    gamma: float = F(0.95, "Discount factor (paper: 0.95).", min=0.0, max=1.0)
+    tau: float = F(0.01, "Soft target update rate of Eq. 10 (paper: 0.01).", min=0.0, max=1.0, min_exclusive=True)
+    beta: float = F(0.01, "Weight of KL(q_phi(z|s) || N(0, I)) in the commander loss (Eq. 9).", min=0.0)
+    grad_clip: float | None = F(0.5, "Max global gradient norm per optimiser step; null disables.",
+                                min=0.0, min_exclusive=True)
+    batch_size: int = F(256, "Minibatch size (paper: 1000).", min=1)
+    buffer_size: int = F(200_000, "Replay capacity in transitions (paper: 9e5).", min=1)
+    learning_starts: int = F(1_000, "Env steps collected before the first update.", min=0)
+    update_every: int = F(8, "Env iterations between update rounds (paper: 1).", min=1)
+    updates_per_round: int = F(4, "Gradient updates per round; UTD = updates_per_round * "
+                               "update_every^-1 / n_envs (paper: 1).", min=1)
+    n_envs: int = F(8, "Environment copies stepped together per iteration (paper: 1).", min=1)
+    reward_norm: bool = F(True, "Divide rewards by their running std before the critic sees them (Sec. 4.2).")
+    ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion, MADDPG / PS-DDPG (paper: 0.15).", min=0.0)
+    ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck noise scale, MADDPG / PS-DDPG (paper: 0.2).", min=0.0)
+    replay_float16: bool = F(False, "Store observations as float16 in the replay buffer (halves its memory).")
+
+    # -- evaluation, logging, checkpoints ------------------------------------------------------
+    eval_every: int = F(5_000, "Env steps between evaluations; 0 evaluates only at the end.", min=0)
+    eval_episodes: int = F(5, "Episodes per evaluation.", min=1)
+    eval_latent: str = F("sample", "FLE at evaluation: 'sample' z_g ~ q(z|s) (default: its coordinated, "
+                         "multi-modal behaviour) or 'mean' (z_g = mu).", choices=("sample", "mean"))
+    log_every: int = F(1_000, "Env steps between rows of metrics.csv.", min=1)
+    checkpoint_every: int = F(10_000, "Env steps between checkpoints (always one at the end).", min=1)
+    checkpoint_replay: bool = F(True, "Save the replay buffer in checkpoints while it fits replay_max_mb.")
+    replay_max_mb: float = F(512.0, "Largest replay buffer (MiB) stored in a checkpoint.", min=0.0)
+    progress: bool = F(True, "Show a progress bar.")
+
+
+PRESETS: dict[str, dict[str, Any]] = {
+    # Sized so that a run learns something visible in minutes on 2 CPU cores.
+    "cpu": {},
+    # Section 4.2 of the paper, one update per environment step as in Algorithm 1.
+    "paper": {
+        "actor_hidden": (512, 128), "critic_hidden": (1024, 512, 256),
+        "commander_hidden": (1024, 512, 256), "local_latent_hidden": (128,),
+        "actor_lr": 1e-4, "critic_lr": 1e-3, "gamma": 0.95, "tau": 0.01,
+        "batch_size": 1000, "buffer_size": 900_000, "learning_starts": 10_000,
+        "update_every": 1, "updates_per_round": 1, "n_envs": 1, "grad_clip": None,
+        "steps": 1_000_000, "eval_every": 50_000, "log_every": 10_000, "checkpoint_every": 50_000,
+    },
+}
+
+
+def config_fields() -> list[dataclasses.Field]:
+    return [f for f in dataclasses.fields(Config)]
+
+
+def load_yaml(path: str) -> dict[str, Any]:
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = yaml.safe_load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"config file '{path}' does not exist") from None
+    except IsADirectoryError:
+        raise ConfigError(f"config file '{path}' is a folder, expected a YAML file") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise ConfigError(f"config file '{path}' is not valid YAML{where}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config file '{path}' cannot be read: {exc}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"config file '{path}' must hold a mapping of setting: value")
+    return data
+
+
+def flatten_env(values: dict[str, Any]) -> dict[str, Any]:
+    """Accept ``env.<key>`` entries and an ``env_settings`` mapping alike."""
+    out: dict[str, Any] = {}
+    env_settings: dict[str, Any] = {}
+    for key, value in values.items():
+        if key.startswith("env."):
+            env_settings[key[4:]] = value
+        elif key == "env_settings":
+            if not isinstance(value, dict):
+                raise ConfigError("env_settings: expected a mapping of env setting: value")
+            env_settings.update(value)
+        else:
+            out[key] = value
+    if env_settings:
+        out["env_settings"] = env_settings
+    return out
+
+
+def build_config(*layers: dict[str, Any]) -> Config:
+    """Merge layers (later wins): defaults < preset < YAML file < flags < --set."""
+    merged: dict[str, Any] = {}
+    env_settings: dict[str, Any] = {}
+    for layer in layers:
+        layer = flatten_env(layer)
+        env_settings.update(layer.pop("env_settings", {}))
+        merged.update(layer)
+    preset = merged.get("preset", Config.preset)
+    if preset not in PRESETS:
+        raise ConfigError(f"preset: got {preset!r}, expected one of {', '.join(PRESETS)}")
+    values = {**PRESETS[preset], **merged, "env_settings": env_settings}
+    cfg = coerce_fields(Config, values)
+    return validate(cfg)
+
+
+def validate(cfg: Config) -> Config:
+    """Checks that involve several fields or a registry."""
+    from fle.algos import algo_names
+    from fle.envs.registry import EnvError, get_env_spec
+
+    if cfg.algo not in algo_names():
+        raise ConfigError(f"algo: unknown '{cfg.algo}', choose one of {', '.join(algo_names())}")
+    if cfg.batch_size > cfg.buffer_size:
+        raise ConfigError(f"batch_size: {cfg.batch_size} is larger than buffer_size ({cfg.buffer_size})")
+    if not (cfg.device in ("auto", "cpu", "cuda") or cfg.device.startswith("cuda:")):
+        raise ConfigError(f"device: got {cfg.device!r}, expected auto, cpu, cuda or cuda:N")
+    try:
+        spec = get_env_spec(cfg.env)
+        if cfg.env_preset != "default" and cfg.env_preset not in spec.presets:
+            raise ConfigError(
+                f"env_preset: env '{cfg.env}' has no preset {cfg.env_preset!r}; choose one of "
+                f"{', '.join(['default', *spec.presets])}"
+            )
+        from fle.envs.registry import resolve_settings
+
+        resolve_settings(spec, cfg.agents, cfg.env_preset, cfg.env_settings)
+    except EnvError as exc:
+        raise ConfigError(str(exc)) from None
+    return cfg
+
+
+def to_dict(cfg: Config) -> dict[str, Any]:
+    d = dataclasses.asdict(cfg)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -1,0 +1,74 @@
+"""The paper's losses as pure functions (Eq. 7, 8, 9), returning what is worth logging.
+
+Shapes: ``q``, ``q_next``, ``q_pi``, ``reward`` are ``[batch, n_agents]``; ``done`` is
+``[batch]``; ``mu``, ``log_var`` are ``[batch, latent_dim]``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+
+
+class CriticLoss(NamedTuple):
+    loss: torch.Tensor
+    q: torch.Tensor         # Q_i(s, a_1..a_N), predicted
+    q_target: torch.Tensor  # y, the TD target
+
+
+class ActorLoss(NamedTuple):
+    loss: torch.Tensor
+    q_pi: torch.Tensor      # Q_i at agent i's recomputed action
+
+
+class CommanderLoss(NamedTuple):
+    loss: torch.Tensor
+    kl: torch.Tensor        # mean KL(q_phi(z|s) || N(0, I)) over the batch
+
+
+def td_target(reward, q_next, done, gamma: float) -> torch.Tensor:
+    """y = r_i + gamma * Q'_i(s', a'), no bootstrap after a termination (Eq. 7).
+
+    A truncation (time limit) is not a termination: ``done`` is 0 there and the target
+    bootstraps from the final observation."""
+    return reward + gamma * (1.0 - done).unsqueeze(-1) * q_next
+
+
+def critic_loss(q, q_next, reward, done, gamma: float) -> CriticLoss:
+    """Eq. 7: E[(Q_i(s, a) - y)^2]; summed over agents so each critic gets its own mean."""
+    y = td_target(reward, q_next, done, gamma).detach()  # the target is a constant
+    return CriticLoss(((q - y) ** 2).mean(0).sum(), q, y)
+
+
+def actor_loss(q_pi) -> ActorLoss:
+    """Eq. 8 (and Eq. 3): maximise Q_i at a_i = pi_i(o_i); each actor sees only its own term."""
+    return ActorLoss(-q_pi.mean(0).sum(), q_pi)
+
+
+def kl_to_standard_normal(mu, log_var) -> torch.Tensor:
+    """KL(N(mu, diag(exp(log_var))) || N(0, I)) in closed form, one value per row."""
+    return 0.5 * (mu.pow(2) + log_var.exp() - 1.0 - log_var).sum(-1)
+
+
+def commander_loss(q_pi, mu, log_var, beta: float) -> CommanderLoss:
+    """Eq. 9: -(1/N) sum_i E[Q_i] + beta * KL(q_phi(z|s) || p(z)), the path derivative
+    reaching phi through every a_i and z_g."""
+    kl = kl_to_standard_normal(mu, log_var).mean()
+    return CommanderLoss(-q_pi.mean(1).mean() + beta * kl, kl)
+
+
+class _ScaleGrad(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx, x, scale):
+        ctx.scale = scale
+        return x.view_as(x)
+
+    @staticmethod
+    def backward(ctx, grad):
+        return grad * ctx.scale, None
+
+
+def scale_grad(x: torch.Tensor, scale: float) -> torch.Tensor:
+    """Identity forward; multiplies the gradient by ``scale`` on the way back."""
+    return _ScaleGrad.apply(x, scale)

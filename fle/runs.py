@@ -1,0 +1,146 @@
+"""A run is a folder of data: the resolved ``config.yaml``, ``metrics.csv``, ``run.json`` (its
+status), TensorBoard events under ``tb/`` and ``checkpoints/``. Reports and plots read these
+files only."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import torch
+import yaml
+
+
+class RunError(ValueError):
+    """A run folder that cannot be used as asked (one line for the user)."""
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write to a temporary file in the same folder, flush, fsync, rename: a reader (or a
+    crash) sees either the old file or the new one, never half of one."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    dir_fd = os.open(path.parent, os.O_RDONLY)
+    try:
+        os.fsync(dir_fd)
+    finally:
+        os.close(dir_fd)
+
+
+def atomic_write_text(path: Path, text: str) -> None:
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def save_checkpoint(path: Path, state: dict) -> None:
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
+def load_checkpoint(path: Path) -> dict:
+    """Load without executing code (``weights_only=True``); any damage is one clear error."""
+    path = Path(path)
+    if not path.is_file():
+        raise RunError(f"no checkpoint at '{path}'")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # truncated, corrupted or foreign: all unreadable for us
+        raise RunError(f"checkpoint '{path}' is damaged or not an fle checkpoint ({type(exc).__name__})") from None
+    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+        raise RunError(f"checkpoint '{path}' is not an fle checkpoint (format {CHECKPOINT_FORMAT})")
+    return state
+
+
+CHECKPOINT_FORMAT = "fle-checkpoint-v1"
+
+
+class RunFolder:
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+        self.config = self.path / "config.yaml"
+        self.metrics = self.path / "metrics.csv"
+        self.status_file = self.path / "run.json"
+        self.tb = self.path / "tb"
+        self.checkpoints = self.path / "checkpoints"
+        self.latest = self.checkpoints / "latest.pt"
+        self.best = self.checkpoints / "best.pt"
+
+    def exists(self) -> bool:
+        return self.status_file.exists() or self.config.exists()
+
+    def status(self) -> dict[str, Any]:
+        try:
+            return json.loads(self.status_file.read_text())
+        except (OSError, ValueError):
+            return {}
+
+    def set_status(self, **fields) -> None:
+        atomic_write_text(self.status_file, json.dumps({**self.status(), **fields}, indent=2) + "\n")
+
+    def read_config(self) -> dict[str, Any]:
+        try:
+            data = yaml.safe_load(self.config.read_text())
+        except (OSError, yaml.YAMLError):
+            raise RunError(f"'{self.path}' has no readable config.yaml: not an fle run folder") from None
+        if not isinstance(data, dict):
+            raise RunError(f"'{self.config}' is not a mapping: not an fle run folder")
+        return data
+
+
+class MetricsWriter:
+    """``metrics.csv`` with a fixed header; each row is written and flushed whole."""
+
+    def __init__(self, path: Path, columns: list[str]):
+        self.path, self.columns = Path(path), columns
+        new = not self.path.exists() or self.path.stat().st_size == 0
+        self.fh = open(self.path, "a", newline="", encoding="utf-8")
+        self.writer = csv.DictWriter(self.fh, fieldnames=columns, extrasaction="ignore")
+        if new:
+            self.writer.writeheader()
+            self.fh.flush()
+
+    def write(self, row: dict[str, Any]) -> None:
+        clean = {k: ("" if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+        self.writer.writerow(clean)
+        self.fh.flush()
+        os.fsync(self.fh.fileno())
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+def read_metrics(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def truncate_metrics(path: Path, max_env_steps: int) -> None:
+    """Drop rows logged after ``max_env_steps`` (they belong to steps a resume will redo), so
+    that a resumed run has no duplicated rows."""
+    if not path.exists():
+        return
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.DictReader(fh)
+        header = reader.fieldnames or []
+        rows = [r for r in reader if r.get("env_steps") and int(r["env_steps"]) <= max_env_steps]
+    out = io.StringIO()
+    w = csv.DictWriter(out, fieldnames=header, lineterminator="\r\n")
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write_text(path, out.getvalue())

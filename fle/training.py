@@ -1,0 +1,374 @@
+"""Training: ``train()`` reads like a table of contents; the detail lives below it."""
+
+from __future__ import annotations
+
+import math
+import random
+import signal
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import yaml
+
+from fle.algos import ALGOS
+from fle.algos.maddpg import OUNoise
+from fle.buffer import ReplayBuffer
+from fle.config import Config, to_dict
+from fle.envs.registry import get_env_spec, resolve_settings
+from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, load_checkpoint, save_checkpoint,
+                      truncate_metrics)
+
+
+class NumericalFault(RuntimeError):
+    """A non-finite loss, action or observation: the run stops, its last checkpoint intact."""
+
+
+# -- making things ----------------------------------------------------------------------------
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name.startswith("cuda") and not torch.cuda.is_available():
+        raise RunError(f"device: '{name}' asked for, but no CUDA device is available; use auto or cpu")
+    return torch.device(name)
+
+
+def seed_everything(seed: int) -> np.random.Generator:
+    random.seed(seed)
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
+
+
+def make_env(cfg: Config, n_envs: int, seed: int | None):
+    spec = get_env_spec(cfg.env)
+    settings = resolve_settings(spec, cfg.agents, cfg.env_preset, cfg.env_settings)
+    return spec.make_vec(settings, cfg.agents, n_envs, seed)
+
+
+def make_learner(cfg: Config, env, device: torch.device):
+    return ALGOS[cfg.algo].cls(cfg, env.n_agents, env.obs_dim, env.act_dim, device)
+
+
+def make_buffer(cfg: Config, env) -> ReplayBuffer:
+    return ReplayBuffer(cfg.buffer_size, cfg.n_envs, env.n_agents, env.obs_dim, env.act_dim,
+                        float16_obs=cfg.replay_float16)
+
+
+def metric_columns(learner, env) -> list[str]:
+    losses = ["loss/critic", "loss/actor", "q/pred", "q/target"]
+    if hasattr(learner, "commander"):
+        losses += ["loss/commander", "fle/kl", "fle/latent_std"]
+    stats = [f"train/{k}" for k in env.episode_stat_names]
+    evals = ["eval/return_mean", "eval/return_se"] + [f"eval/{k}" for k in env.episode_stat_names]
+    return ["env_steps", "episodes", "updates", "wall_s", "steps_per_s", "train/episode_return",
+            *stats, *evals, *losses]
+
+
+# -- the loop ---------------------------------------------------------------------------------
+@dataclass
+class Counters:
+    env_steps: int = 0
+    episodes: int = 0
+    iteration: int = 0
+    updates: int = 0
+    wall_s: float = 0.0
+    best_eval: float = -math.inf
+    last_log: int = 0
+    last_eval: int = 0
+    last_ckpt: int = 0
+
+
+class StopRequested:
+    """Ctrl-C (SIGINT) or SIGTERM: finish the current step, checkpoint, exit cleanly."""
+
+    def __init__(self):
+        self.requested = False
+
+    def __enter__(self):
+        self._old = {s: signal.signal(s, self._handle) for s in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def _handle(self, signum, frame):
+        self.requested = True
+
+    def __exit__(self, *exc):
+        for s, h in self._old.items():
+            signal.signal(s, h)
+
+
+def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
+    """Train ``cfg`` into ``run``; returns the final metrics row."""
+    device = resolve_device(cfg.device)
+    rng = seed_everything(cfg.seed)
+    env = make_env(cfg, cfg.n_envs, cfg.seed)
+    learner = make_learner(cfg, env, device)
+    buffer = make_buffer(cfg, env)
+    noise = OUNoise((cfg.n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)
+    counters = Counters()
+    loop = TrainLoop(cfg, env, learner, buffer, noise, rng, counters, device)
+    obs = env.reset(seed=cfg.seed)
+    if resume:
+        obs = restore(run, cfg, loop)
+    run.checkpoints.mkdir(parents=True, exist_ok=True)
+    metrics = MetricsWriter(run.metrics, metric_columns(learner, env))
+    tb = make_tensorboard(run, purge_step=counters.env_steps if resume else None)
+    run.set_status(status="running", env_steps=counters.env_steps)
+    try:
+        with StopRequested() as stop, make_progress(cfg, counters) as bar:
+            row = {}
+            while counters.env_steps < cfg.steps and not stop.requested:
+                obs = loop.iterate(obs)                             # COLLECT + UPDATE
+                bar.update(cfg.n_envs)
+                if counters.env_steps - counters.last_log >= cfg.log_every or counters.env_steps >= cfg.steps:
+                    row = loop.log_row(evaluate_now=loop.eval_due())  # LOG (+ EVAL)
+                    metrics.write(row)
+                    write_tensorboard(tb, row)
+                    bar.set_postfix_str(format_postfix(row))
+                    if row.get("eval/return_mean") is not None and not math.isnan(row["eval/return_mean"]) \
+                            and row["eval/return_mean"] > counters.best_eval:
+                        counters.best_eval = row["eval/return_mean"]
+                        checkpoint(run, cfg, loop, obs, run.best)
+                if counters.env_steps - counters.last_ckpt >= cfg.checkpoint_every:
+                    checkpoint(run, cfg, loop, obs, run.latest)
+        checkpoint(run, cfg, loop, obs, run.latest)
+        done = counters.env_steps >= cfg.steps
+        run.set_status(status="complete" if done else "stopped", env_steps=counters.env_steps)
+        if not done:
+            log(f"stopped at {counters.env_steps} env steps; resume with: fle train --resume {run.path}")
+        return row
+    except NumericalFault as fault:
+        run.set_status(status="failed", reason=str(fault), env_steps=counters.env_steps)
+        raise
+    finally:
+        metrics.close()
+        tb.close()
+        env.close()
+
+
+class TrainLoop:
+    """One iteration = one batched env step for all n_envs copies, then the scheduled updates."""
+
+    def __init__(self, cfg, env, learner, buffer, noise, rng, counters, device):
+        self.cfg, self.env, self.learner, self.buffer = cfg, env, learner, buffer
+        self.noise, self.rng, self.c, self.device = noise, rng, counters, device
+        self.ep_return = np.zeros(cfg.n_envs)
+        self.finished_returns: list[float] = []
+        self.finished_stats: dict[str, list[float]] = {k: [] for k in env.episode_stat_names}
+        self.update_logs: dict[str, list[float]] = {}
+        self.t_start = time.perf_counter()
+        self.t_log, self.steps_log = time.perf_counter(), 0
+
+    def state_dict(self) -> dict:
+        """The running sums between two log rows, so that a resumed row equals the original."""
+        return {"ep_return": torch.from_numpy(self.ep_return.copy()), "finished_returns": list(self.finished_returns),
+                "finished_stats": {k: list(v) for k, v in self.finished_stats.items()},
+                "update_logs": {k: list(v) for k, v in self.update_logs.items()}}
+
+    def load_state_dict(self, s: dict) -> None:
+        self.ep_return[...] = s["ep_return"].numpy()
+        self.finished_returns = list(s["finished_returns"])
+        self.finished_stats = {k: list(v) for k, v in s["finished_stats"].items()}
+        self.update_logs = {k: list(v) for k, v in s["update_logs"].items()}
+        # wall time continues from the checkpoint's
+        self.t_start = time.perf_counter() - self.c.wall_s
+        self.t_log, self.steps_log = time.perf_counter(), self.c.env_steps
+
+    def iterate(self, obs: np.ndarray) -> np.ndarray:
+        cfg, c = self.cfg, self.c
+        # COLLECT: one batched policy call for every env and agent.
+        act = self.learner.act(obs, mode="act")
+        if self.learner.action_noise:
+            act = np.clip(act + self.noise.sample(), -1.0, 1.0)
+        check_finite(act, "action", c.env_steps)
+        res = self.env.step(act)
+        check_finite(res.obs, "observation", c.env_steps)
+        self.buffer.add(obs, act, res.reward, res.terminated, res.truncated, res.final_obs)
+        self.learner.reward_std.update(res.reward)
+        self.ep_return += res.reward.sum(1)  # team sum per episode
+        done = res.terminated | res.truncated
+        if done.any():
+            self.finished_returns.extend(self.ep_return[done].tolist())
+            for k in self.finished_stats:
+                self.finished_stats[k].extend(np.asarray(res.episode_stats[k])[done].tolist())
+            self.ep_return[done] = 0.0
+            self.noise.reset(done)
+            c.episodes += int(done.sum())
+        c.env_steps += cfg.n_envs
+        c.iteration += 1
+        # UPDATE: updates_per_round gradient steps every update_every iterations.
+        if c.env_steps >= cfg.learning_starts and len(self.buffer) > 0 and c.iteration % cfg.update_every == 0:
+            for _ in range(cfg.updates_per_round):
+                logs = self.learner.update(self.buffer.sample(cfg.batch_size, self.rng, self.device))
+                for k, v in logs.items():
+                    if not math.isfinite(v):
+                        raise NumericalFault(f"non-finite {k} ({v}) at env step {c.env_steps}")
+                    self.update_logs.setdefault(k, []).append(v)
+                c.updates += 1
+        return res.obs  # obs = next_obs (reset observations where an episode ended)
+
+    def eval_due(self) -> bool:
+        cfg, c = self.cfg, self.c
+        if c.env_steps >= cfg.steps:
+            return True
+        return cfg.eval_every > 0 and c.env_steps - c.last_eval >= cfg.eval_every
+
+    def log_row(self, evaluate_now: bool) -> dict:
+        c, now = self.c, time.perf_counter()
+        c.wall_s = now - self.t_start
+        row = {"env_steps": c.env_steps, "episodes": c.episodes, "updates": c.updates,
+               "wall_s": round(c.wall_s, 3),
+               "steps_per_s": round((c.env_steps - self.steps_log) / max(now - self.t_log, 1e-9), 1),
+               "train/episode_return": mean_or_nan(self.finished_returns)}
+        for k, v in self.finished_stats.items():
+            row[f"train/{k}"] = mean_or_nan(v)
+        for k, v in self.update_logs.items():
+            row[k] = mean_or_nan(v)
+        row["eval/return_mean"] = row["eval/return_se"] = math.nan
+        if evaluate_now:
+            result = evaluate(self.learner, self.cfg, self.cfg.eval_episodes,
+                              seed=self.cfg.seed + 1_000_003 + c.env_steps, latent=self.cfg.eval_latent)
+            row["eval/return_mean"], row["eval/return_se"] = result["return_mean"], result["return_se"]
+            for k, v in result["stats"].items():
+                row[f"eval/{k}"] = v
+            c.last_eval = c.env_steps
+        self.finished_returns.clear()
+        for v in self.finished_stats.values():
+            v.clear()
+        self.update_logs.clear()
+        c.last_log = c.env_steps
+        self.t_log, self.steps_log = time.perf_counter(), c.env_steps
+        return row
+
+
+def mean_or_nan(values) -> float:
+    return float(np.mean(values)) if len(values) else math.nan
+
+
+def check_finite(array: np.ndarray, what: str, step: int) -> None:
+    if not np.isfinite(array).all():
+        raise NumericalFault(f"non-finite {what} at env step {step}")
+
+
+# -- evaluation -------------------------------------------------------------------------------
+def evaluate(learner, cfg: Config, episodes: int, seed: int, latent: str = "sample") -> dict:
+    """The first episode of each of ``episodes`` fresh env copies, acting without action noise;
+    FLE samples z_g (``latent='sample'``) or uses z_g = mu (``'mean'``). Training RNG streams
+    are left untouched."""
+    mode = "eval_mean" if latent == "mean" else "eval_sample"
+    returns, stats = [], {}
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        for start in range(0, episodes, 16):
+            n = min(16, episodes - start)
+            env = make_env(cfg, n, seed + start)
+            obs = env.reset(seed=seed + start)
+            ep_return, finished = np.zeros(n), np.zeros(n, bool)
+            while not finished.all():
+                res = env.step(learner.act(obs, mode=mode))
+                ep_return += np.where(finished, 0.0, res.reward.sum(1))
+                done = (res.terminated | res.truncated) & ~finished
+                for k in env.episode_stat_names:
+                    stats.setdefault(k, []).extend(np.asarray(res.episode_stats[k])[done].tolist())
+                finished |= done
+                obs = res.obs
+            env.close()
+            returns.extend(ep_return.tolist())
+    r = np.asarray(returns)
+    se = float(r.std(ddof=1) / math.sqrt(len(r))) if len(r) > 1 else 0.0
+    return {"return_mean": float(r.mean()), "return_se": se, "episodes": len(r), "returns": r.tolist(),
+            "stats": {k: mean_or_nan(v) for k, v in stats.items()}, "latent": latent}
+
+
+# -- logging ----------------------------------------------------------------------------------
+def make_progress(cfg: Config, counters: Counters):
+    from tqdm import tqdm
+
+    return tqdm(total=cfg.steps, initial=counters.env_steps, unit="step", disable=not cfg.progress,
+                dynamic_ncols=True, desc=f"{cfg.algo} {cfg.env} n={cfg.agents}")
+
+
+def format_postfix(row: dict) -> str:
+    ret = row.get("train/episode_return", math.nan)
+    ev = row.get("eval/return_mean", math.nan)
+    parts = [f"return {ret:.1f}" if not math.isnan(ret) else "return -"]
+    if not math.isnan(ev):
+        parts.append(f"eval {ev:.1f}")
+    return ", ".join(parts)
+
+
+def make_tensorboard(run: RunFolder, purge_step: int | None = None):
+    """TensorBoard events under ``tb/``; on resume, events after the checkpoint are purged."""
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(log_dir=str(run.tb), purge_step=purge_step)
+
+
+def write_tensorboard(tb, row: dict) -> None:
+    step = row["env_steps"]
+    for k, v in row.items():
+        if k != "env_steps" and isinstance(v, (int, float)) and not math.isnan(v):
+            tb.add_scalar(k, v, step)
+    tb.flush()
+
+
+# -- checkpoints ------------------------------------------------------------------------------
+def checkpoint(run, cfg, loop, obs, path) -> None:
+    """Everything needed to continue bitwise: networks, targets, optimisers, commander, reward
+    normaliser, counters, the loop's running sums, every RNG state, the environments and (while
+    it fits ``replay_max_mb``) the replay buffer. Written atomically."""
+    if path == run.latest:
+        loop.c.last_ckpt = loop.c.env_steps
+    loop.c.wall_s = time.perf_counter() - loop.t_start
+    state = {
+        "format": CHECKPOINT_FORMAT,
+        "config": to_dict(cfg),
+        "learner": loop.learner.full_state(),
+        "counters": asdict(loop.c),
+        "loop": loop.state_dict(),
+        "obs": torch.from_numpy(np.ascontiguousarray(obs)),
+        "noise": torch.from_numpy(loop.noise.x.copy()),
+        "rng": {"numpy": loop.rng.bit_generator.state, "torch": torch.get_rng_state(),
+                "python": random.getstate(),
+                "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
+        "env": loop.env.state_dict(),
+    }
+    if cfg.checkpoint_replay and loop.buffer.nbytes() <= cfg.replay_max_mb * 2**20:
+        state["buffer"] = loop.buffer.state_dict()
+    save_checkpoint(path, state)
+
+
+def comparable(cfg_dict: dict) -> dict:
+    """The settings that must match for a checkpoint to belong to a config."""
+    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device")}
+
+
+def restore(run: RunFolder, cfg: Config, loop) -> np.ndarray:
+    state = load_checkpoint(run.latest)
+    if comparable(state["config"]) != comparable(to_dict(cfg)):
+        diff = sorted(k for k in comparable(to_dict(cfg)) if state["config"].get(k) != to_dict(cfg).get(k))
+        raise RunError(f"checkpoint '{run.latest}' was written with another config (differs in: {', '.join(diff)})")
+    try:
+        loop.learner.load_full_state(state["learner"])
+        loop.env.load_state_dict(state["env"])
+        if "buffer" in state:
+            loop.buffer.load_state_dict(state["buffer"])
+        for k, v in state["counters"].items():
+            setattr(loop.c, k, v)
+        loop.load_state_dict(state["loop"])
+        loop.noise.x[...] = state["noise"].numpy()
+        loop.rng.bit_generator.state = state["rng"]["numpy"]
+        torch.set_rng_state(state["rng"]["torch"])
+        random.setstate(_as_python_rng_state(state["rng"]["python"]))
+        if state["rng"]["cuda"] and torch.cuda.is_available():
+            torch.cuda.set_rng_state_all(state["rng"]["cuda"])
+    except (KeyError, RuntimeError, ValueError, TypeError) as exc:
+        raise RunError(f"checkpoint '{run.latest}' does not fit this run ({type(exc).__name__}: {exc})") from None
+    truncate_metrics(run.metrics, loop.c.env_steps)  # rows after the checkpoint will be redone
+    return state["obs"].numpy().copy()
+
+
+def _as_python_rng_state(s):
+    """``random.getstate()`` round-trips through the checkpoint as lists; restore its tuples."""
+    return (s[0], tuple(s[1]), s[2])

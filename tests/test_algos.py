@@ -1,0 +1,170 @@
+"""Gradient flow, shared latents, batched networks."""
+
+import copy
+
+import pytest
+import torch
+
+from fle.algos import ALGOS
+from fle.buffer import Batch
+from fle.config import Config, build_config
+from fle.losses import commander_loss
+from fle.nets import GroupedMLP
+
+N, OBS, ACT, B = 3, 5, 2, 8
+
+
+def make(algo, **over):
+    cfg = build_config({"env": "multiwalker", "agents": N, "algo": algo, "actor_hidden": [8], "critic_hidden": [8],
+                        "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 3,
+                        "local_latent_dim": 3, "batch_size": B, **over})
+    torch.manual_seed(0)
+    return ALGOS[algo].cls(cfg, N, OBS, ACT, torch.device("cpu"))
+
+
+def batch():
+    g = torch.Generator().manual_seed(1)
+    return Batch(torch.randn(B, N, OBS, generator=g), torch.rand(B, N, ACT, generator=g) * 2 - 1,
+                 torch.randn(B, N, generator=g), torch.randn(B, N, OBS, generator=g), torch.zeros(B))
+
+
+def snapshot(module):
+    return [p.detach().clone() for p in module.parameters()]
+
+
+def changed(before, module):
+    return any(not torch.equal(a, b) for a, b in zip(before, module.parameters()))
+
+
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_critic_step_leaves_actor_and_commander(algo):
+    learner = make(algo)
+    b = batch()
+    actor, critic = snapshot(learner.actor), snapshot(learner.critic)
+    cmd = snapshot(learner.commander) if hasattr(learner, "commander") else None
+    with torch.no_grad():
+        next_act, _ = learner.policy(b.next_obs, target=True)
+        q_next = learner.critic_target(learner.critic_input(b.next_obs, next_act)).squeeze(-1)
+    q = learner.critic(learner.critic_input(b.obs, b.act)).squeeze(-1)
+    from fle.losses import critic_loss
+
+    critic_loss(q, q_next, b.rew, b.done, 0.95).loss.backward()
+    assert all(p.grad is None for p in learner.actor.parameters())
+    if cmd is not None:
+        assert all(p.grad is None for p in learner.commander.parameters())
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in learner.critic.parameters())
+    assert not changed(actor, learner.actor) and not changed(critic, learner.critic)
+
+
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_update_moves_actor_commander_and_targets_softly(algo):
+    learner = make(algo, tau=0.1)
+    actor, actor_t = snapshot(learner.actor), snapshot(learner.actor_target)
+    critic_t = snapshot(learner.critic_target)
+    learner.update(batch())
+    assert changed(actor, learner.actor)
+    # Eq. 10: target' = tau * online + (1 - tau) * target, exactly.
+    for old_t, new_t, online in zip(critic_t, learner.critic_target.parameters(), learner.critic.parameters()):
+        assert torch.allclose(new_t, 0.1 * online + 0.9 * old_t, atol=1e-6)
+    for old_t, new_t, online in zip(actor_t, learner.actor_target.parameters(), learner.actor.parameters()):
+        assert torch.allclose(new_t, 0.1 * online + 0.9 * old_t, atol=1e-6)
+    if hasattr(learner, "commander"):
+        assert changed(snapshot(make(algo).commander), learner.commander)
+
+
+def test_actor_loss_reaches_commander_with_eq9_gradient():
+    """One backward pass gives the commander exactly the gradient of Eq. 9, and each actor
+    exactly the gradient of its own -Q_i (Eq. 8)."""
+    learner = make("fle", beta=0.3)
+    b = batch()
+    learner.critic.requires_grad_(False)
+
+    def forward(scale):
+        torch.manual_seed(5)
+        if scale:
+            act, ex = learner.policy(b.obs, mode="train")
+        else:  # the same sample without the 1/N gradient scaling
+            z, mu, lv = learner.sample_z(b.obs, target=False)
+            act, ex = learner.actor(b.obs, z), {"mu": mu, "log_var": lv}
+        q_pi = learner.critic(learner.critic_input_own(b.obs, b.act, act)).squeeze(-1)
+        return q_pi, ex
+
+    q_pi, ex = forward(scale=True)
+    extra, _ = learner.extra_actor_loss({**ex, "q_pi": q_pi})
+    params = list(learner.commander.parameters()) + list(learner.actor.parameters())
+    got = torch.autograd.grad(-q_pi.mean(0).sum() + extra, params)
+    q_pi2, ex2 = forward(scale=False)
+    want_cmd = torch.autograd.grad(commander_loss(q_pi2, ex2["mu"], ex2["log_var"], 0.3).loss,
+                                   list(learner.commander.parameters()), retain_graph=True)
+    want_act = torch.autograd.grad(-q_pi2.mean(0).sum(), list(learner.actor.parameters()), allow_unused=True)
+    n_cmd = len(want_cmd)
+    for g, w in zip(got[:n_cmd], want_cmd):
+        assert torch.allclose(g, w, atol=1e-6)
+    for g, w in zip(got[n_cmd:], want_act):
+        assert torch.allclose(g, w, atol=1e-6)
+
+
+def test_actor_i_gradient_flows_through_its_own_action_only():
+    learner = make("maddpg")
+    b = batch()
+    obs = b.obs.clone().requires_grad_(True)
+    act = learner.actor(obs)
+    q_pi = learner.critic(learner.critic_input_own(obs, b.act, act)).squeeze(-1)
+    # Q_0's gradient must not reach agent 1's actor: d Q_0 / d o_1 through a_1 is zero, while
+    # o_1 still enters Q_0 as part of s; compare against a_1 detached.
+    g_full = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.weights[0], retain_graph=True)[0]
+    assert g_full[1].abs().sum() == 0 and g_full[0].abs().sum() > 0
+
+
+@pytest.mark.parametrize("algo,shared", [("fle", True), ("fle_indep", False)])
+def test_latent_shared_within_a_step(algo, shared):
+    learner = make(algo)
+    z, _, _ = learner.sample_z(torch.randn(4, N, OBS), target=False)
+    same = torch.allclose(z[:, 0], z[:, 1]) and torch.allclose(z[:, 1], z[:, 2])
+    assert same == shared
+    assert not torch.allclose(z[0, 0], z[1, 0])  # different states/steps get different samples
+
+
+def test_fle_acts_without_noise_and_maddpg_with():
+    assert ALGOS["fle"].cls.action_noise is False and ALGOS["fle_indep"].cls.action_noise is False
+    assert ALGOS["maddpg"].cls.action_noise is True and ALGOS["ps_ddpg"].cls.action_noise is True
+
+
+def test_eval_mean_latent_is_deterministic_and_sample_is_not():
+    learner = make("fle")
+    obs = torch.randn(2, N, OBS).numpy()
+    assert (learner.act(obs, "eval_mean") == learner.act(obs, "eval_mean")).all()
+    assert not (learner.act(obs, "eval_sample") == learner.act(obs, "eval_sample")).all()
+
+
+@pytest.mark.parametrize("shared", [False, True])
+def test_grouped_mlp_equals_separate_networks(shared):
+    torch.manual_seed(0)
+    groups = 1 if shared else N
+    net = GroupedMLP(groups, OBS, (7, 6), ACT, out_act="tanh")
+    x = torch.randn(B, N, OBS, requires_grad=True)
+    y = net(x)
+    y.square().sum().backward()
+    for i in range(N):
+        g = 0 if shared else i
+        layers = []
+        for k, (w, b) in enumerate(zip(net.weights, net.biases)):
+            lin = torch.nn.Linear(w.shape[1], w.shape[2])
+            lin.weight.data = w.data[g].T.clone()
+            lin.bias.data = b.data[g, 0].clone()
+            layers += [lin, torch.nn.ReLU()] if k < len(net.weights) - 1 else [lin, torch.nn.Tanh()]
+        seq = torch.nn.Sequential(*layers)
+        xi = x.detach()[:, i].clone().requires_grad_(True)
+        yi = seq(xi)
+        assert torch.allclose(yi, y[:, i], atol=1e-6)
+        yi.square().sum().backward()
+        assert torch.allclose(xi.grad, x.grad[:, i], atol=1e-5)
+        if not shared:
+            assert torch.allclose(seq[0].weight.grad.T, net.weights[0].grad[i], atol=1e-5)
+
+
+def test_ps_ddpg_shares_one_actor_and_a_local_critic():
+    learner = make("ps_ddpg")
+    assert learner.actor.n_groups == 1 and learner.critic.n_groups == 1
+    assert learner.actor.weights[0].shape[1] == OBS + N  # own observation + agent index
+    assert learner.critic.weights[0].shape[1] == OBS + ACT

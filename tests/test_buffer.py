@@ -1,0 +1,84 @@
+"""The replay buffer returns exactly what was stored, across episode ends and wrap-around."""
+
+import numpy as np
+import pytest
+
+from fle.buffer import ReplayBuffer
+
+E, N, D, A = 2, 2, 3, 1
+
+
+def stream(steps, ends):
+    """Env e's observation at step t encodes (t, e); episodes end at steps in ``ends``
+    (terminated if t is even, truncated if odd); final observations are -(t, e)."""
+    for t in range(steps):
+        obs = np.array([[[t, e, 0]] * N for e in range(E)], np.float32)
+        act = np.full((E, N, A), t + 0.5, np.float32)
+        rew = np.full((E, N), -t, np.float32)
+        end = t in ends
+        term = np.array([end and t % 2 == 0] * E)
+        trunc = np.array([end and t % 2 == 1] * E)
+        final = -(obs + 1)
+        yield obs, act, rew, term, trunc, final
+
+
+def expected(t, e, ends):
+    """The next observation a correct buffer must return for slot (t, e)."""
+    if t in ends and t % 2 == 1:
+        return -(np.array([[t, e, 0]] * N, np.float32) + 1)
+    return np.array([[t + 1, e, 0]] * N, np.float32)
+
+
+@pytest.mark.parametrize("capacity", [40, 13])  # 13: wraps around several times
+def test_sample_returns_stored_transitions(capacity):
+    ends = {4, 7, 11, 15, 16}
+    buf = ReplayBuffer(capacity, E, N, D, A)
+    for item in stream(30, ends):
+        buf.add(*item)
+    rng = np.random.default_rng(0)
+    b = buf.sample(500, rng)
+    t = b.obs[:, 0, 0].numpy().astype(int)
+    e = b.obs[:, 0, 1].numpy().astype(int)
+    rows = buf.rows
+    assert t.min() >= 30 - rows and t.max() <= 28  # only live rows, never the newest
+    for k in range(500):
+        assert np.allclose(b.act[k].numpy(), t[k] + 0.5) and np.allclose(b.rew[k].numpy(), -t[k])
+        assert b.done[k].item() == float(t[k] in ends and t[k] % 2 == 0)
+        if b.done[k] == 0:
+            assert np.array_equal(b.next_obs[k].numpy(), expected(t[k], e[k], ends)), (t[k], e[k])
+    assert set(np.unique(e)) == {0, 1}
+
+
+def test_len_and_empty():
+    buf = ReplayBuffer(10, E, N, D, A)
+    with pytest.raises(ValueError):
+        buf.sample(1, np.random.default_rng(0))
+    items = list(stream(3, set()))
+    buf.add(*items[0])
+    assert len(buf) == 0  # the only row has no successor yet
+    buf.add(*items[1])
+    assert len(buf) == E
+
+
+def test_state_dict_round_trip():
+    buf = ReplayBuffer(20, E, N, D, A)
+    for item in stream(25, {3, 9}):
+        buf.add(*item)
+    other = ReplayBuffer(20, E, N, D, A)
+    other.load_state_dict(buf.state_dict())
+    a = buf.sample(64, np.random.default_rng(3))
+    b = other.sample(64, np.random.default_rng(3))
+    for x, y in zip(a, b):
+        assert np.array_equal(x.numpy(), y.numpy())
+
+
+def test_memory_is_one_copy_plus_little():
+    buf = ReplayBuffer(10_000, 4, 2, 33, 4)
+    one_copy = 10_000 * (2 * 33 * 4 + 2 * 4 * 4 + 2 * 4 + 1)  # obs, act, reward, done
+    assert buf.nbytes() / one_copy <= 1.05
+
+
+def test_float16_storage_halves_observations():
+    full = ReplayBuffer(1000, 1, 2, 10, 2)
+    half = ReplayBuffer(1000, 1, 2, 10, 2, float16_obs=True)
+    assert half.obs.nbytes * 2 == full.obs.nbytes

@@ -46,6 +46,11 @@ class ReplayBuffer:
         self.head = 0   # next row to write
         self.size = 0   # rows written, at most self.rows
 
+    @staticmethod
+    def bytes_per_transition(n_agents: int, obs_dim: int, act_dim: int, float16_obs: bool = False) -> int:
+        """Memory of one stored transition (obs, act, reward, flags, side reference)."""
+        return n_agents * (obs_dim * (2 if float16_obs else 4) + act_dim * 4 + 4) + 2 + 4
+
     def __len__(self) -> int:
         """Transitions that can be sampled now."""
         return max(0, self.size - 1) * self.n_envs

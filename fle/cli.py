@@ -13,6 +13,7 @@ from pathlib import Path
 from fle.config import PRESETS, Config, ConfigError, build_config, load_yaml, to_dict
 
 EXIT_BAD_INPUT = 2
+EXIT_FAULT = 1
 
 
 class UsageError(Exception):
@@ -109,11 +110,18 @@ def cmd_train(args) -> int:
     if args.resume:
         run = RunFolder(args.resume)
         saved = run.read_config()
-        cfg = build_config(saved, {k: v for k, v in parse_sets(args.set).items()})
-        if to_dict(cfg) != to_dict(build_config(saved)):
-            raise ConfigError("--resume continues a run with its own config; --set cannot change it")
+        if args.set or args.config or any(getattr(args, k) is not None for k in
+                                          ("env", "agents", "algo", "preset", "seed", "out", "device")):
+            raise ConfigError("--resume continues a run with its own config: only --steps (to extend it) "
+                              "and --no-progress may be given")
+        extra = {"steps": args.steps} if args.steps is not None else {}
+        cfg = build_config(saved, extra, {"progress": False} if args.no_progress else {})
         if not run.latest.exists():
             raise RunError(f"'{run.path}' has no checkpoint to resume from")
+        import yaml
+        from fle.runs import atomic_write_text
+
+        atomic_write_text(run.config, yaml.safe_dump(to_dict(cfg), sort_keys=False))
     else:
         cfg = config_from_args(args)
         out = Path(cfg.out or f"runs/{cfg.env.replace(':', '_').replace('/', '_')}-{cfg.algo}-n{cfg.agents}-s{cfg.seed}")
@@ -121,7 +129,9 @@ def cmd_train(args) -> int:
         if run.exists() and not args.overwrite:
             raise RunError(f"'{out}' already holds a run: pass --resume {out} to continue it or --overwrite to replace it")
         resolve_device(cfg.device)
-        make_env(cfg, 1, cfg.seed).close()  # settings the env rejects fail here, before any folder exists
+        probe = make_env(cfg, 1, cfg.seed)  # settings the env rejects fail here, before any folder exists
+        check_replay_memory(cfg, probe)
+        probe.close()
         check_writable(out)
         if args.overwrite and out.exists():
             shutil.rmtree(out)
@@ -136,6 +146,21 @@ def cmd_train(args) -> int:
         print(f"final eval return: {row['eval/return_mean']:.2f} ± {row['eval/return_se']:.2f} "
               f"over {cfg.eval_episodes} episodes")
     return 0
+
+
+def check_replay_memory(cfg: Config, env) -> None:
+    """A replay buffer that cannot fit in this machine's memory is a bad setting, not a crash."""
+    from fle.buffer import ReplayBuffer
+
+    per = ReplayBuffer.bytes_per_transition(env.n_agents, env.obs_dim, env.act_dim, cfg.replay_float16)
+    need = per * cfg.buffer_size
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError):
+        return
+    if need > 0.8 * total:
+        raise ConfigError(f"buffer_size: {cfg.buffer_size} transitions need {need / 2**30:.1f} GiB, more than "
+                          f"80% of this machine's {total / 2**30:.1f} GiB")
 
 
 def check_writable(out: Path) -> None:
@@ -218,6 +243,7 @@ def cmd_bench(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     from fle.envs.registry import EnvError
     from fle.runs import RunError
+    from fle.training import NumericalFault
 
     try:
         args = build_parser().parse_args(argv)
@@ -225,6 +251,12 @@ def main(argv: list[str] | None = None) -> int:
     except (UsageError, ConfigError, EnvError, RunError) as exc:
         print(f"error: {exc}" if not str(exc).startswith("fle") else str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT
+    except NumericalFault as exc:
+        print(f"error: {exc}; the run stopped, its last checkpoint is intact", file=sys.stderr)
+        return EXIT_FAULT
+    except MemoryError:
+        print("error: out of memory: reduce buffer_size, batch_size, n_envs or the network sizes", file=sys.stderr)
+        return EXIT_FAULT
 
 
 def entry() -> None:

@@ -340,8 +340,9 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
 
 
 def comparable(cfg_dict: dict) -> dict:
-    """The settings that must match for a checkpoint to belong to a config."""
-    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device")}
+    """The settings that must match for a checkpoint to belong to a config (``steps`` may grow:
+    a resumed run can be extended)."""
+    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device", "steps")}
 
 
 def restore(run: RunFolder, cfg: Config, loop) -> np.ndarray:

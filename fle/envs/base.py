@@ -63,12 +63,39 @@ class VecEnv:
         raise NotImplementedError
 
     def state_dict(self) -> dict:
-        """Everything needed to continue exactly where the batch is (positions, velocities,
-        step counters, RNG states), as tensors and plain Python values for a checkpoint."""
-        raise NotImplementedError(f"{type(self).__name__} cannot save its state")
+        """Everything needed to continue exactly where the batch is, for a checkpoint.
+
+        The default suits an array-simulated env, whose whole state lives in its attributes:
+        every NumPy array, scalar and NumPy generator (alone or in a list) is saved. An env that
+        keeps state elsewhere (a foreign simulator) overrides this pair."""
+        import torch
+
+        out = {}
+        for key, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                out[key] = torch.from_numpy(value.copy())
+            elif isinstance(value, np.random.Generator):
+                out[key] = {"generator": value.bit_generator.state}
+            elif isinstance(value, list) and value and all(isinstance(g, np.random.Generator) for g in value):
+                out[key] = {"generators": [g.bit_generator.state for g in value]}
+            elif isinstance(value, (bool, int, float, np.integer, np.floating)):
+                out[key] = value.item() if isinstance(value, np.generic) else value
+        return out
 
     def load_state_dict(self, state: dict) -> None:
-        raise NotImplementedError(f"{type(self).__name__} cannot restore its state")
+        for key, value in state.items():
+            current = getattr(self, key)
+            if isinstance(current, np.ndarray):
+                if tuple(value.shape) != current.shape:
+                    raise ValueError(f"env state '{key}' has shape {tuple(value.shape)}, expected {current.shape}")
+                current[...] = value.numpy()
+            elif isinstance(value, dict) and "generator" in value:
+                current.bit_generator.state = value["generator"]
+            elif isinstance(value, dict) and "generators" in value:
+                for g, st in zip(current, value["generators"]):
+                    g.bit_generator.state = st
+            else:
+                setattr(self, key, value)
 
     def render(self, index: int = 0) -> np.ndarray:
         """An ``[H, W, 3]`` uint8 frame of copy ``index``."""

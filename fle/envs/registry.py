@@ -34,6 +34,8 @@ class EnvSpec:
     """``make_parallel(settings, n_agents)`` -> a PettingZoo ``ParallelEnv``."""
     min_agents: int = 1
     max_agents: int | None = None
+    agents_multiple_of: int = 1
+    """Agent counts must be a multiple of this (Two Cars: 2, one pair per lane)."""
     presets: dict[str, Callable[[int], dict[str, Any]]] = field(default_factory=dict)
     """Preset name -> function of ``n_agents`` giving setting overrides."""
     vectorised: bool = False
@@ -47,6 +49,9 @@ class EnvSpec:
             raise EnvError(
                 f"env '{self.name}' cannot take {n_agents} agents: allowed {self.min_agents}..{hi}"
             )
+        if n_agents % self.agents_multiple_of:
+            raise EnvError(f"env '{self.name}' cannot take {n_agents} agents: "
+                           f"must be a multiple of {self.agents_multiple_of}")
 
 
 _REGISTRY: dict[str, EnvSpec] = {}
@@ -118,7 +123,7 @@ def _load_builtins() -> None:
     for module in ("fle.envs.multiwalker", "fle.envs.waterworld", "fle.envs.turnplate", "fle.envs.two_cars"):
         try:
             importlib.import_module(module)
-        except ModuleNotFoundError as exc:  # an environment still being written
+        except ModuleNotFoundError as exc:
             if exc.name != module:
                 raise
 

@@ -1,0 +1,3 @@
+from fle.cli import entry
+
+entry()

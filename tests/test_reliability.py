@@ -1,0 +1,183 @@
+"""Crash safety: SIGKILL then --resume equals an uninterrupted run; damaged checkpoints; a
+numerical fault; random configs and command lines never give a traceback."""
+
+import csv
+import json
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from conftest import TINY
+from fle.cli import main
+from fle.config import Config
+
+SMALL = [*TINY, "--set", "checkpoint_every=30", "--set", "eval_every=100", "--set", "log_every=20"]
+
+
+def cmd(out, env="multiwalker", algo="fle", steps=300, extra=()):
+    env_set = ["--set", "env.max_cycles=45"] if env == "multiwalker" else []
+    return [sys.executable, "-m", "fle", "train", "--env", env, "--agents", "2", "--algo", algo,
+            "--steps", str(steps), "--out", str(out), *SMALL, *env_set, *extra]
+
+
+def table(out):
+    with open(Path(out) / "metrics.csv") as fh:
+        return [{k: v for k, v in r.items() if k not in ("wall_s", "steps_per_s")} for r in csv.DictReader(fh)]
+
+
+@pytest.mark.parametrize("env,algo,steps", [("multiwalker", "fle", 300), ("turnplate", "maddpg", 1500)])
+def test_sigkill_then_resume_equals_uninterrupted(tmp_path, env, algo, steps):
+    ref, killed = tmp_path / "ref", tmp_path / "killed"
+    subprocess.run(cmd(ref, env, algo, steps), check=True, capture_output=True)
+    proc = subprocess.Popen(cmd(killed, env, algo, steps), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # Kill at a random moment after the first checkpoint exists.
+    deadline = time.time() + 120
+    while not (killed / "checkpoints" / "latest.pt").exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.02)
+    time.sleep(random.Random().uniform(0.0, 1.0))
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    status = json.loads((killed / "run.json").read_text())["status"]
+    if status == "complete":
+        pytest.skip("the run finished before the kill landed")
+    assert status == "running"  # a killed run is never passed off as complete
+    resumed = subprocess.run([sys.executable, "-m", "fle", "train", "--resume", str(killed), "--no-progress"],
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert json.loads((killed / "run.json").read_text())["status"] == "complete"
+    a, b = table(ref), table(killed)
+    assert [r["env_steps"] for r in b] == [r["env_steps"] for r in a]  # none missing, none twice
+    assert a == b  # bitwise on CPU
+
+
+def test_ctrl_c_saves_and_says_how_to_resume(tmp_path):
+    out = tmp_path / "run"
+    proc = subprocess.Popen(cmd(out, steps=100_000), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (out / "metrics.csv").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    assert f"fle train --resume {out}" in stdout
+    assert json.loads((out / "run.json").read_text())["status"] == "stopped"
+    state = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+    assert state["counters"]["env_steps"] > 0
+
+
+@pytest.fixture(scope="module")
+def finished_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("runs") / "done"
+    assert main(["train", "--env", "multiwalker", "--agents", "2", "--algo", "fle", "--steps", "60",
+                 "--out", str(out), *SMALL, "--set", "env.max_cycles=30"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("damage", ["truncated", "corrupted", "foreign", "empty"])
+def test_damaged_checkpoint_is_one_line_exit_2(tmp_path, finished_run, capsys, damage):
+    import shutil
+
+    run = tmp_path / "copy"
+    shutil.copytree(finished_run, run)
+    ckpt = run / "checkpoints" / "latest.pt"
+    data = ckpt.read_bytes()
+    if damage == "truncated":
+        ckpt.write_bytes(data[: len(data) // 2])
+    elif damage == "corrupted":
+        rng = np.random.default_rng(0)
+        buf = bytearray(data)
+        for i in rng.integers(0, len(buf), 200):
+            buf[i] ^= 0xFF
+        ckpt.write_bytes(bytes(buf))
+    elif damage == "foreign":
+        torch.save({"weights": torch.zeros(3)}, ckpt)
+    else:
+        ckpt.write_bytes(b"")
+    capsys.readouterr()
+    for argv in (["eval", str(run), "--episodes", "1"], ["train", "--resume", str(run)]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and "checkpoint" in err, err
+
+
+def test_checkpoint_from_another_config_is_refused(tmp_path, finished_run, capsys):
+    import shutil
+
+    other = tmp_path / "other"
+    assert main(["train", "--env", "multiwalker", "--agents", "2", "--algo", "fle", "--steps", "40",
+                 "--out", str(other), *SMALL, "--set", "env.max_cycles=30", "--set", "beta=0.5"]) == 0
+    shutil.copy(finished_run / "checkpoints" / "latest.pt", other / "checkpoints" / "latest.pt")
+    capsys.readouterr()
+    assert main(["train", "--resume", str(other)]) == 2
+    assert "written with another config (differs in: beta)" in capsys.readouterr().err
+
+
+def test_checkpoint_loads_without_code_execution(finished_run):
+    # weights_only=True refuses pickled code; our own checkpoints load under it.
+    torch.load(finished_run / "checkpoints" / "latest.pt", weights_only=True)
+
+
+def test_nan_observation_stops_with_step_and_keeps_checkpoint(tmp_path, monkeypatch, capsys):
+    from fle.envs.pettingzoo_adapter import PettingZooVec
+
+    real_step = PettingZooVec.step
+    calls = {"n": 0}
+
+    def poisoned(self, actions):
+        res = real_step(self, actions)
+        calls["n"] += 1
+        if calls["n"] == 50:  # iteration 50 = env steps 98..100 with 2 envs
+            res.obs[0, 0, 0] = np.nan
+        return res
+
+    monkeypatch.setattr(PettingZooVec, "step", poisoned)
+    out = tmp_path / "nan"
+    rc = main(["train", "--env", "multiwalker", "--agents", "2", "--algo", "fle", "--steps", "400",
+               "--out", str(out), *SMALL, "--set", "env.max_cycles=45"])
+    assert rc == 1
+    err = capsys.readouterr().err.strip()
+    assert "non-finite observation at env step 98" in err and len(err.splitlines()) == 1
+    assert json.loads((out / "run.json").read_text())["status"] == "failed"
+    state = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+    assert 0 < state["counters"]["env_steps"] <= 98
+    assert all(torch.isfinite(v).all() for v in state["learner"]["modules"].values())
+
+
+RUN_IDS = __import__("itertools").count()
+FIELDS = [f.name for f in __import__("dataclasses").fields(Config)]
+values = st.one_of(st.integers(-3, 300), st.floats(allow_nan=True, allow_infinity=True, width=32),
+                   st.booleans(), st.text(max_size=6), st.lists(st.integers(-2, 40), max_size=3),
+                   st.sampled_from(["null", "[", "{a: 1}", "1e-3", "cpu", "fle", "paper", "multiwalker"]))
+keys = st.one_of(st.sampled_from(FIELDS), st.sampled_from(["env.max_cycles", "env.bogus", "x.y"]), st.text(max_size=5))
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(sets=st.lists(st.tuples(keys, values), max_size=4), algo=st.sampled_from(["fle", "maddpg", "zz"]),
+       agents=st.sampled_from(["2", "0", "x", "3"]))
+def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agents):
+    out = tmp_path / f"h{next(RUN_IDS)}"  # hypothesis seeds `random`: count instead
+    argv = ["train", "--env", "multiwalker", "--agents", agents, "--algo", algo, "--steps", "30", "--out", str(out),
+            *TINY, "--set", "env.max_cycles=30"]
+    for k, v in sets:
+        if k in ("steps", "buffer_size", "eval_episodes", "n_envs", "env_settings"):
+            continue  # keep every valid run tiny
+        argv += ["--set", f"{k}={v}"]
+    capsys.readouterr()
+    rc = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert rc in (0, 2), err
+    if rc == 2:
+        assert len(err.splitlines()) == 1 and "Traceback" not in err
+        assert not out.exists() or not (out / "run.json").exists()
+    else:
+        assert json.loads((out / "run.json").read_text())["status"] == "complete"

@@ -240,9 +240,11 @@ def test_cars_time_limit_is_a_truncation():
 
 
 def test_two_cars_needs_an_even_count_and_a_passable_road():
-    with pytest.raises(EnvError, match="even number of agents"):
+    with pytest.raises(EnvError, match="must be a multiple of 2"):
         make_vec_env("two_cars", 3)
     with pytest.raises(EnvError, match="even number of agents"):
+        TwoCars(TwoCarsSettings(), 3)
+    with pytest.raises(EnvError, match="must be a multiple of 2"):
         make_env("two_cars", 5)
     with pytest.raises(EnvError, match="car_width"):
         make_vec_env("two_cars", 2, car_width=0.6)

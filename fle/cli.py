@@ -67,6 +67,11 @@ def build_parser() -> Parser:
     b = sub.add_parser("bench", help="benchmarks (env speed, trainer speed)")
     b.add_argument("what", choices=["env", "train"])
     b.add_argument("rest", nargs=argparse.REMAINDER)
+
+    sw = sub.add_parser("sweep", help="multi-seed sweeps on Ray (see `fle sweep --help`)", add_help=False)
+    sw.add_argument("rest", nargs=argparse.REMAINDER)
+    rp = sub.add_parser("report", help="tables and plots from run folders (see `fle report --help`)", add_help=False)
+    rp.add_argument("rest", nargs=argparse.REMAINDER)
     return p
 
 
@@ -240,6 +245,18 @@ def cmd_bench(args) -> int:
     return main(args.rest)
 
 
+def cmd_sweep(args) -> int:
+    from fle.sweep import main as sweep_main
+
+    return sweep_main(args.rest)
+
+
+def cmd_report(args) -> int:
+    from fle.report import main as report_main
+
+    return report_main(args.rest)
+
+
 def main(argv: list[str] | None = None) -> int:
     from fle.envs.registry import EnvError
     from fle.runs import RunError
@@ -247,7 +264,8 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         args = build_parser().parse_args(argv)
-        return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench}[args.command](args)
+        return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench,
+                "sweep": cmd_sweep, "report": cmd_report}[args.command](args)
     except (UsageError, ConfigError, EnvError, RunError) as exc:
         print(f"error: {exc}" if not str(exc).startswith("fle") else str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -186,6 +186,8 @@ class Config:
     eval_episodes: int = F(5, "Episodes per evaluation.", min=1)
     eval_latent: str = F("sample", "FLE at evaluation: 'sample' z_g ~ q(z|s) (default: its coordinated, "
                          "multi-modal behaviour) or 'mean' (z_g = mu).", choices=("sample", "mean"))
+    mode_samples: int = F(200, "Games with coordinated modes: policy samples from one fixed start "
+                          "for the mode shares logged at each evaluation.", min=1)
     log_every: int = F(1_000, "Env steps between rows of metrics.csv.", min=1)
     checkpoint_every: int = F(10_000, "Env steps between checkpoints (always one at the end).", min=1)
     checkpoint_replay: bool = F(True, "Save the replay buffer in checkpoints while it fits replay_max_mb.")

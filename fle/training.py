@@ -62,6 +62,7 @@ def metric_columns(learner, env) -> list[str]:
         losses += ["loss/commander", "fle/kl", "fle/latent_std"]
     stats = [f"train/{k}" for k in env.episode_stat_names]
     evals = ["eval/return_mean", "eval/return_se"] + [f"eval/{k}" for k in env.episode_stat_names]
+    evals += [f"eval/mode_{k}" for k in get_env_spec(learner.cfg.env).mode_names]
     return ["env_steps", "episodes", "updates", "wall_s", "steps_per_s", "train/episode_return",
             *stats, *evals, *losses]
 
@@ -275,10 +276,23 @@ def evaluate(learner, cfg: Config, episodes: int, seed: int, latent: str = "samp
                 obs = res.obs
             env.close()
             returns.extend(ep_return.tolist())
+        modes = mode_shares(learner, cfg, mode, seed)
     r = np.asarray(returns)
     se = float(r.std(ddof=1) / math.sqrt(len(r))) if len(r) > 1 else 0.0
+    stats = {k: mean_or_nan(v) for k, v in stats.items()}
+    stats.update({f"mode_{k}": v for k, v in modes.items()})
     return {"return_mean": float(r.mean()), "return_se": se, "episodes": len(r), "returns": r.tolist(),
-            "stats": {k: mean_or_nan(v) for k, v in stats.items()}, "latent": latent}
+            "stats": stats, "latent": latent}
+
+
+def mode_shares(learner, cfg: Config, mode: str, seed: int) -> dict[str, float]:
+    """Games with known coordinated modes: the share of each mode over ``mode_samples``
+    episodes from one fixed start (for FLE the spread comes from sampling z_g)."""
+    spec = get_env_spec(cfg.env)
+    if spec.mode_shares is None:
+        return {}
+    settings = resolve_settings(spec, cfg.agents, cfg.env_preset, cfg.env_settings)
+    return spec.mode_shares(lambda o: learner.act(o, mode=mode), settings, cfg.agents, cfg.mode_samples, seed)
 
 
 # -- logging ----------------------------------------------------------------------------------

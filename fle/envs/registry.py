@@ -40,6 +40,11 @@ class EnvSpec:
     """Preset name -> function of ``n_agents`` giving setting overrides."""
     vectorised: bool = False
     """True when ``make_vec`` simulates the batch natively with array operations."""
+    mode_shares: Callable[..., dict[str, float]] | None = None
+    """For games with known coordinated modes: ``mode_shares(act, settings, n_agents,
+    n_samples, seed)``, the share of each mode over policy samples from one fixed start."""
+    mode_names: tuple[str, ...] = ()
+    """The keys ``mode_shares`` returns (fixed, for the metrics columns)."""
 
     def check_agents(self, n_agents: int) -> None:
         hi = "any" if self.max_agents is None else str(self.max_agents)

@@ -322,4 +322,6 @@ register_env(EnvSpec(
         "constant_odds": _constant_odds,
     },
     vectorised=True,
+    mode_shares=mode_shares,
+    mode_names=("anticlockwise", "clockwise", "not_turned"),
 ))

@@ -266,4 +266,6 @@ register_env(EnvSpec(
     # The defaults are the canonical game; more pairs change only how many must agree.
     presets={"paper": lambda n_agents: {}},
     vectorised=True,
+    mode_shares=mode_shares,
+    mode_names=("left_left", "right_right", "collided"),
 ))

@@ -176,6 +176,8 @@ class Config:
     updates_per_round: int = F(4, "Gradient updates per round; UTD = updates_per_round * "
                                "update_every^-1 / n_envs (paper: 1).", min=1)
     n_envs: int = F(8, "Environment copies stepped together per iteration (paper: 1).", min=1)
+    env_workers: int = F(0, "Worker processes stepping a PettingZoo env's n_envs copies; 0 steps them in "
+                         "this process (the own vectorised envs never need workers).", min=0)
     reward_norm: bool = F(True, "Divide rewards by their running std before the critic sees them (Sec. 4.2).")
     ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion, MADDPG / PS-DDPG (paper: 0.15).", min=0.0)
     ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck noise scale, MADDPG / PS-DDPG (paper: 0.2).", min=0.0)

@@ -41,9 +41,14 @@ def seed_everything(seed: int) -> np.random.Generator:
     return np.random.default_rng(seed)
 
 
-def make_env(cfg: Config, n_envs: int, seed: int | None):
+def make_env(cfg: Config, n_envs: int, seed: int | None, workers: int = 0):
+    """The batched env; a foreign (PettingZoo) one in ``workers`` processes when asked."""
     spec = get_env_spec(cfg.env)
     settings = resolve_settings(spec, cfg.agents, cfg.env_preset, cfg.env_settings)
+    if workers > 0 and not spec.vectorised and n_envs > 1:
+        from fle.envs.subproc import SubprocVec
+
+        return SubprocVec(cfg.env, settings, cfg.agents, n_envs, seed, workers)
     return spec.make_vec(settings, cfg.agents, n_envs, seed)
 
 
@@ -103,7 +108,7 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     """Train ``cfg`` into ``run``; returns the final metrics row."""
     device = resolve_device(cfg.device)
     rng = seed_everything(cfg.seed)
-    env = make_env(cfg, cfg.n_envs, cfg.seed)
+    env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
     learner = make_learner(cfg, env, device)
     buffer = make_buffer(cfg, env)
     noise = OUNoise((cfg.n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)

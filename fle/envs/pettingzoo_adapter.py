@@ -26,20 +26,22 @@ from fle.envs.registry import EnvError, EnvSpec
 class PettingZooVec(VecEnv):
     """``n_envs`` ParallelEnvs stepped one after the other in this process.
 
-    Every episode starts from ``reset(seed=...)`` with a seed drawn from this batch's own
-    generator, and the actions of the current episodes are kept: a foreign simulator's state
+    Every episode starts from ``reset(seed=...)`` with a seed drawn from its copy's own
+    generator (copy k of a batch seeded ``seed`` draws from ``default_rng([seed, k])``, so a
+    batch split across worker processes, ``first_index`` apart, is the same batch), and the actions of the current episodes are kept: a foreign simulator's state
     (Box2D for Multi-Walker) cannot be serialised, but it can be rebuilt exactly by resetting
     with the same seed and replaying the same actions. That is what :meth:`load_state_dict`
     does, so that a resumed run continues bitwise."""
 
-    def __init__(self, make: Callable[[], Any], n_envs: int, seed: int | None):
+    def __init__(self, make: Callable[[], Any], n_envs: int, seed: int | None, first_index: int = 0):
         self.envs = [make() for _ in range(n_envs)]
+        self._first_index = first_index
         first = self.envs[0]
         self.n_envs = n_envs
         self.possible_agents = list(first.possible_agents)
         self.n_agents = len(self.possible_agents)
         self._check_spaces(first)
-        self._seeds = np.random.default_rng(seed)
+        self._seeds = self._generators(seed)
         self._episode_seed = np.zeros(n_envs, np.int64)
         self._actions: list[list[np.ndarray]] = [[] for _ in range(n_envs)]
         self._obs = None
@@ -76,14 +78,19 @@ class PettingZooVec(VecEnv):
                 out[i] = np.asarray(obs[a], np.float32).reshape(-1)
         return out
 
-    def _reset_one(self, k: int, seed: int | None = None) -> np.ndarray:
-        self._episode_seed[k] = self._seeds.integers(2**31) if seed is None else seed
+    def _generators(self, seed: int | None) -> list[np.random.Generator]:
+        if seed is None:
+            return [np.random.default_rng() for _ in range(self.n_envs)]
+        return [np.random.default_rng([seed, self._first_index + k]) for k in range(self.n_envs)]
+
+    def _reset_one(self, k: int) -> np.ndarray:
+        self._episode_seed[k] = self._seeds[k].integers(2**31)
         self._actions[k] = []
         return self._stack(self.envs[k].reset(seed=int(self._episode_seed[k]))[0])
 
     def reset(self, seed: int | None = None) -> np.ndarray:
         if seed is not None:
-            self._seeds = np.random.default_rng(seed)
+            self._seeds = self._generators(seed)
         self._obs = np.stack([self._reset_one(k) for k in range(self.n_envs)])
         return self._obs.copy()
 
@@ -114,12 +121,14 @@ class PettingZooVec(VecEnv):
 
         actions = [torch.from_numpy(np.stack(a)) if a else torch.zeros(0, self.n_agents, self.act_dim)
                    for a in self._actions]
-        return {"seeds": self._seeds.bit_generator.state, "episode_seed": self._episode_seed.tolist(),
-                "actions": actions}
+        return {"seeds": [g.bit_generator.state for g in self._seeds],
+                "episode_seed": self._episode_seed.tolist(), "actions": actions}
 
     def load_state_dict(self, state: dict) -> None:
-        self._seeds = np.random.default_rng()
-        self._seeds.bit_generator.state = state["seeds"]
+        if len(state["seeds"]) != self.n_envs:
+            raise ValueError(f"env state holds {len(state['seeds'])} copies, this batch has {self.n_envs}")
+        for g, st in zip(self._seeds, state["seeds"]):
+            g.bit_generator.state = st
         obs = []
         for k, env in enumerate(self.envs):
             self._episode_seed[k] = state["episode_seed"][k]

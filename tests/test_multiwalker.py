@@ -1,0 +1,87 @@
+"""The Multi-Walker adapter and the PettingZoo batch: API, time limit as truncation, one-hot id,
+exact state restore, and worker processes that change nothing but speed."""
+
+import numpy as np
+import pytest
+from pettingzoo.test import parallel_api_test
+
+from fle.config import build_config
+from fle.envs.registry import EnvError, make_env, make_vec_env
+from fle.training import make_env as make_train_env
+
+
+def test_parallel_api_and_one_hot_id():
+    env = make_env("multiwalker", 3, preset="paper")
+    parallel_api_test(env, num_cycles=200)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space("walker_1").shape == (34,)
+    assert np.array_equal(obs["walker_1"][-3:], [0, 1, 0])
+
+
+def test_time_limit_is_a_truncation_not_a_termination():
+    env = make_env("multiwalker", 2, preset="paper", max_cycles=5)
+    env.reset(seed=0)
+    for t in range(5):
+        _, _, term, trunc, _ = env.step({a: np.zeros(4, np.float32) for a in env.agents})
+    assert t == 4 and all(trunc.values()) and not any(term.values())
+
+
+def test_fall_is_a_termination_with_the_paper_penalties():
+    vec = make_vec_env("multiwalker", 2, n_envs=1, seed=0, preset="paper")
+    vec.reset(seed=0)
+    for _ in range(300):  # full random flailing topples a walker well before the time limit
+        res = vec.step(np.ones((1, 2, 4), np.float32) * np.array([1, -1, 1, -1], np.float32))
+        if res.terminated[0] or res.truncated[0]:
+            break
+    assert res.terminated[0] and not res.truncated[0]
+    assert res.reward.min() <= -100.0  # terminate_reward -100 (and fall_reward -100 for the faller)
+
+
+def test_paper_preset_follows_the_spec():
+    from fle.envs.multiwalker import paper_preset
+
+    p = paper_preset(2)
+    assert p["shared_reward"] is False and p["fall_reward"] == -100.0 and p["terminate_reward"] == -100.0
+    assert p["agent_id"] is True and p["terrain_length"] == int(700 * 2 / 8)
+
+
+def test_degenerate_terrain_is_refused():
+    with pytest.raises(EnvError, match="degenerate"):
+        make_env("multiwalker", 2, terrain_length=20)
+
+
+def rollout(vec, steps, seed=0):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(steps):
+        r = vec.step(rng.uniform(-1, 1, (vec.n_envs, vec.n_agents, vec.act_dim)).astype(np.float32))
+        out.append((r.obs.copy(), r.reward.copy(), r.terminated.copy(), r.truncated.copy()))
+    return out
+
+
+def test_state_dict_rebuilds_the_batch_exactly():
+    a = make_vec_env("multiwalker", 2, n_envs=2, seed=4, preset="paper", max_cycles=40)
+    a.reset(seed=4)
+    rollout(a, 55)
+    state = a.state_dict()
+    b = make_vec_env("multiwalker", 2, n_envs=2, seed=99, preset="paper", max_cycles=40)
+    b.reset(seed=99)
+    b.load_state_dict(state)
+    for (oa, ra, ta, ua), (ob, rb, tb, ub) in zip(rollout(a, 30, 1), rollout(b, 30, 1)):
+        assert np.array_equal(oa, ob) and np.array_equal(ra, rb) and np.array_equal(ua, ub)
+
+
+def test_worker_processes_give_the_same_batch():
+    cfg = build_config({"env": "multiwalker", "agents": 2, "env.max_cycles": 30})
+    local, workers = make_train_env(cfg, 3, 7, workers=0), make_train_env(cfg, 3, 7, workers=2)
+    try:
+        assert np.array_equal(local.reset(seed=7), workers.reset(seed=7))
+        for x, y in zip(rollout(local, 45), rollout(workers, 45)):
+            for u, v in zip(x, y):
+                assert np.array_equal(u, v)
+        state = workers.state_dict()
+        local.load_state_dict(state)
+        assert np.array_equal(rollout(local, 5, 2)[-1][0], rollout(workers, 5, 2)[-1][0])
+    finally:
+        local.close()
+        workers.close()

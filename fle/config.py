@@ -147,6 +147,8 @@ class Config:
     out: str = F("", "Run folder; empty means runs/<env>-<algo>-n<agents>-s<seed>.")
     device: str = F("auto", "Torch device: auto (CUDA when present, else CPU), cpu, cuda, cuda:N.")
     env_settings: dict = F({}, "Environment settings, given as env.<key>=<value>.")
+    torch_threads: int = F(0, "Torch intra-op threads; 0 keeps torch's default (all cores). Small networks run "
+                           "faster on 1 thread, which also leaves a core to the environments.", min=0)
 
     # -- networks (Sec. 4.2) -------------------------------------------------------------------
     actor_hidden: tuple[int, ...] = F((64, 64), "Actor hidden layer sizes (paper: [512, 128]).")
@@ -155,6 +157,7 @@ class Config:
     latent_dim: int = F(15, "Dimension n of the shared latent z_g (Eq. 4; paper: 15).", min=1)
     local_latent_dim: int = F(15, "Dimension of each agent's local latent z_i = pi_theta1(o_i, z_g) (Eq. 6).", min=1)
     local_latent_hidden: tuple[int, ...] = F((64,), "Hidden sizes of pi_theta1, the per-agent latent encoder.")
+    activation: str = F("relu", "Hidden-layer activation (paper: relu).", choices=("relu", "tanh"))
     init: str = F("normal", "Weight init: 'normal' (paper: random normal, std = init_gain/sqrt(fan_in)) or 'torch'.",
                   choices=("normal", "torch"))
     init_gain: float = F(1.0, "Gain of the normal init: std = init_gain / sqrt(fan_in).", min=0.0, min_exclusive=True)
@@ -199,7 +202,7 @@ class Config:
 
 PRESETS: dict[str, dict[str, Any]] = {
     # Sized so that a run learns something visible in minutes on 2 CPU cores.
-    "cpu": {},
+    "cpu": {"torch_threads": 1},
     # Section 4.2 of the paper, one update per environment step as in Algorithm 1.
     "paper": {
         "actor_hidden": (512, 128), "critic_hidden": (1024, 512, 256),

@@ -17,7 +17,8 @@ from torch import nn
 
 class GroupedMLP(nn.Module):
     def __init__(self, n_groups: int, in_dim: int, hidden: tuple[int, ...], out_dim: int,
-                 out_act: str | None = None, init: str = "normal", init_gain: float = 1.0):
+                 out_act: str | None = None, init: str = "normal", init_gain: float = 1.0,
+                 activation: str = "relu"):
         super().__init__()
         self.n_groups = n_groups
         sizes = [in_dim, *hidden, out_dim]
@@ -37,6 +38,7 @@ class GroupedMLP(nn.Module):
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(b))
         self.out_act = out_act
+        self.act = {"relu": torch.relu, "tanh": torch.tanh}[activation]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``x``: ``[batch, n_agents, in]`` -> ``[batch, n_agents, out]``.
@@ -51,7 +53,7 @@ class GroupedMLP(nn.Module):
         for k, (w, b) in enumerate(zip(self.weights, self.biases)):
             h = torch.baddbmm(b, h, w)
             if k < last:
-                h = torch.relu(h)
+                h = self.act(h)
         if self.out_act == "tanh":
             h = torch.tanh(h)
         if self.n_groups == 1:

@@ -107,6 +107,8 @@ class StopRequested:
 def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     """Train ``cfg`` into ``run``; returns the final metrics row."""
     device = resolve_device(cfg.device)
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
     rng = seed_everything(cfg.seed)
     env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
     learner = make_learner(cfg, env, device)

@@ -13,19 +13,19 @@ import copy
 import torch
 from torch import nn
 
-from fle.algos.maddpg import MADDPG
+from fle.algos.maddpg import MADDPG, make_mlp
 from fle.losses import commander_loss, scale_grad
-from fle.nets import GroupedMLP, soft_update
+from fle.nets import soft_update
 
 
 class Commander(nn.Module):
     """q_phi(z|s): an MLP phi(s) with two linear heads, mu and log sigma^2 (Eq. 4)."""
 
-    def __init__(self, state_dim: int, hidden: tuple[int, ...], latent_dim: int, init: str, init_gain: float):
+    def __init__(self, cfg, state_dim: int):
         super().__init__()
         # Both heads in one output layer of size 2n: [mu | log_var].
-        self.net = GroupedMLP(1, state_dim, hidden, 2 * latent_dim, init=init, init_gain=init_gain)
-        self.latent_dim = latent_dim
+        self.net = make_mlp(cfg, 1, state_dim, cfg.commander_hidden, 2 * cfg.latent_dim)
+        self.latent_dim = cfg.latent_dim
 
     def forward(self, s: torch.Tensor):
         """``s``: ``[B, state_dim]`` -> ``mu``, ``log_var``: ``[B, latent_dim]``."""
@@ -38,10 +38,8 @@ class PolicyDecoder(nn.Module):
 
     def __init__(self, n_agents: int, obs_dim: int, act_dim: int, cfg):
         super().__init__()
-        self.local = GroupedMLP(n_agents, obs_dim + cfg.latent_dim, cfg.local_latent_hidden,
-                                cfg.local_latent_dim, init=cfg.init, init_gain=cfg.init_gain)
-        self.head = GroupedMLP(n_agents, obs_dim + cfg.local_latent_dim, cfg.actor_hidden, act_dim,
-                               out_act="tanh", init=cfg.init, init_gain=cfg.init_gain)
+        self.local = make_mlp(cfg, n_agents, obs_dim + cfg.latent_dim, cfg.local_latent_hidden, cfg.local_latent_dim)
+        self.head = make_mlp(cfg, n_agents, obs_dim + cfg.local_latent_dim, cfg.actor_hidden, act_dim, out_act="tanh")
 
     def forward(self, obs: torch.Tensor, z_g: torch.Tensor) -> torch.Tensor:
         """``obs`` ``[B, N, obs_dim]``, ``z_g`` ``[B, N, latent_dim]`` -> ``[B, N, act_dim]``."""
@@ -55,8 +53,7 @@ class FLE(MADDPG):
 
     def build_actor(self, groups: int) -> nn.Module:
         cfg = self.cfg
-        self.commander = Commander(self.n_agents * self.obs_dim, cfg.commander_hidden, cfg.latent_dim,
-                                   cfg.init, cfg.init_gain)
+        self.commander = Commander(cfg, self.n_agents * self.obs_dim)
         self.commander_target = copy.deepcopy(self.commander).requires_grad_(False)
         return PolicyDecoder(self.n_agents, self.obs_dim, self.act_dim, cfg)
 

@@ -65,6 +65,12 @@ class OUNoise:
         self.x[mask] = 0.0
 
 
+def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_act: str | None = None) -> GroupedMLP:
+    """A :class:`GroupedMLP` with the config's initialisation and hidden activation."""
+    return GroupedMLP(groups, in_dim, hidden, out_dim, out_act=out_act, init=cfg.init,
+                      init_gain=cfg.init_gain, activation=cfg.activation)
+
+
 class MADDPG(nn.Module):
     share_actor = False   # one actor for all agents (PS-DDPG)
     local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG)
@@ -77,21 +83,19 @@ class MADDPG(nn.Module):
         groups = 1 if self.share_actor else n_agents
         self.actor = self.build_actor(groups)
         critic_in = obs_dim + act_dim if self.local_critic else n_agents * (obs_dim + act_dim)
-        self.critic = GroupedMLP(1 if self.local_critic else n_agents, critic_in, cfg.critic_hidden, 1,
-                                 init=cfg.init, init_gain=cfg.init_gain)
+        self.critic = make_mlp(cfg, 1 if self.local_critic else n_agents, critic_in, cfg.critic_hidden, 1)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.to(device)
-        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr)
-        self.actor_opt = torch.optim.Adam(self.actor_param_groups())
+        self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, fused=True)
+        self.actor_opt = torch.optim.Adam(self.actor_param_groups(), fused=True)
         self.reward_std = RunningStd()
         self.eye = torch.eye(n_agents, dtype=torch.bool, device=device)
 
     # -- hooks --------------------------------------------------------------------------------
     def build_actor(self, groups: int) -> nn.Module:
         extra = self.n_agents if self.share_actor else 0  # a shared actor needs the agent index
-        return GroupedMLP(groups, self.obs_dim + extra, self.cfg.actor_hidden, self.act_dim,
-                          out_act="tanh", init=self.cfg.init, init_gain=self.cfg.init_gain)
+        return make_mlp(self.cfg, groups, self.obs_dim + extra, self.cfg.actor_hidden, self.act_dim, out_act="tanh")
 
     def actor_param_groups(self) -> list[dict]:
         return [{"params": list(self.actor.parameters()), "lr": self.cfg.actor_lr}]

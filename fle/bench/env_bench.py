@@ -1,0 +1,205 @@
+"""``fle bench env``: environment throughput, ours against a reference, in the same run.
+
+``fle bench env --env waterworld --agents N [N ...] [--n-envs B] [--seconds S] [--json PATH]``
+
+For each N, it times random-action steps of our batched environment (``B`` copies, the
+``paper`` preset) and of the reference implementation, and prints agent-steps per second of
+both and their ratio. An agent-step is one agent acting once: a batched step of ours counts
+``B * N``, a PettingZoo ``ParallelEnv`` step counts ``N``. Both sides draw uniform actions in
+[-1, 1]^2 every step, inside the timed loop, and reset when an episode ends.
+
+The reference for ``waterworld`` is PettingZoo 1.25.0's ``waterworld_v4`` (the last release
+that ships it; ``n_pursuers=N, n_sensors=10``, its other arguments at their defaults). It needs
+packages the project does not use (``pymunk<7``, ``pygame``, ``scipy``), so it runs in its own
+virtual environment, ``.bench/pz125-venv`` in the project root, created on first use with
+``python -m venv`` and ``pip install`` and reused afterwards; a script run with that
+environment's python prints one JSON line with its rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+REFERENCE_VENV = PROJECT_ROOT / ".bench" / "pz125-venv"
+REFERENCE_REQUIREMENTS = ("pettingzoo==1.25.0", "pymunk<7", "numpy", "pygame", "scipy")
+"""pettingzoo 1.25.0 with what its ``waterworld_v4`` imports (pymunk 7 broke it)."""
+REFERENCE_KWARGS = {"n_sensors": 10}
+"""Arguments of ``waterworld_v4.parallel_env`` besides ``n_pursuers``; 10 sensors as the paper."""
+WARMUP_STEPS = 20
+
+# Runs in the reference's environment: it must not import fle. argv[1] is a JSON job.
+_REFERENCE_SCRIPT = r"""
+import json, sys, time
+import numpy as np
+import pettingzoo, pymunk
+from pettingzoo.sisl import waterworld_v4
+
+job = json.loads(sys.argv[1])
+env = waterworld_v4.parallel_env(n_pursuers=job["n_agents"], **job["kwargs"])
+rng = np.random.default_rng(0)
+env.reset(seed=0)
+
+def act():
+    return {a: rng.uniform(-1.0, 1.0, 2).astype(np.float32) for a in env.agents}
+
+for _ in range(job["warmup"]):
+    env.step(act())
+    if not env.agents:
+        env.reset()
+agent_steps, start = 0, time.perf_counter()
+while time.perf_counter() - start < job["seconds"]:
+    actions = act()
+    env.step(actions)
+    agent_steps += len(actions)
+    if not env.agents:
+        env.reset()
+elapsed = time.perf_counter() - start
+print(json.dumps({"agent_steps_per_s": agent_steps / elapsed, "pettingzoo": pettingzoo.__version__,
+                  "pymunk": pymunk.version, "numpy": np.__version__}))
+"""
+
+
+class BenchError(RuntimeError):
+    """The reference could not be installed or run; printed as one line."""
+
+
+class _ArgumentError(ValueError):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line and exit code 2, not argparse's usage block
+        raise _ArgumentError(message)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="fle bench env", description="Agent-steps per second: our env vs the reference.")
+    p.add_argument("--env", required=True, help="environment to benchmark: waterworld")
+    p.add_argument("--agents", type=int, nargs="+", required=True, metavar="N", help="agent counts")
+    p.add_argument("--n-envs", type=int, default=256, metavar="B", help="copies in our batch (default 256)")
+    p.add_argument("--seconds", type=float, default=5.0, metavar="S",
+                   help="timed seconds per measurement (default 5)")
+    p.add_argument("--json", metavar="PATH", help="also write the results to this JSON file")
+    return p
+
+
+def _check(args) -> None:
+    if args.env != "waterworld":
+        raise _ArgumentError(f"--env: no reference for '{args.env}'; the benchmarked env is waterworld")
+    if any(n < 1 for n in args.agents):
+        raise _ArgumentError(f"--agents: got {args.agents}, each must be >= 1")
+    if args.n_envs < 1:
+        raise _ArgumentError(f"--n-envs: got {args.n_envs}, must be >= 1")
+    if not args.seconds > 0:
+        raise _ArgumentError(f"--seconds: got {args.seconds}, must be > 0")
+
+
+def main(argv: list[str]) -> int:
+    try:
+        args = _parser().parse_args(argv)
+        _check(args)
+    except _ArgumentError as exc:
+        print(f"fle bench env: error: {exc}", file=sys.stderr)
+        return 2
+    try:
+        python = ensure_reference_venv()
+        results = []
+        for n in args.agents:
+            ours = ours_agent_steps_per_s(n, args.n_envs, args.seconds)
+            ref = reference_agent_steps_per_s(python, n, args.seconds)
+            row = {"n_agents": n, "ours_agent_steps_per_s": ours,
+                   "reference_agent_steps_per_s": ref["agent_steps_per_s"],
+                   "ratio": ours / ref["agent_steps_per_s"]}
+            results.append(row)
+            versions = {k: ref[k] for k in ("pettingzoo", "pymunk", "numpy")}
+            print(f"waterworld N={n:<3d} ours (B={args.n_envs}) {ours:>12,.0f} agent-steps/s   "
+                  f"reference (PettingZoo {ref['pettingzoo']} waterworld_v4) "
+                  f"{ref['agent_steps_per_s']:>9,.0f} agent-steps/s   ratio {row['ratio']:7.1f}x")
+    except BenchError as exc:
+        print(f"fle bench env: error: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        report = {
+            "env": args.env, "n_envs": args.n_envs, "seconds": args.seconds,
+            "date": datetime.datetime.now().astimezone().isoformat(timespec="seconds"),
+            "machine": machine_info(),
+            "reference": {"env": "pettingzoo.sisl.waterworld_v4", "kwargs": REFERENCE_KWARGS,
+                          "versions": versions},
+            "results": results,
+        }
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def ours_agent_steps_per_s(n_agents: int, n_envs: int, seconds: float) -> float:
+    from fle.envs.registry import make_vec_env
+
+    env = make_vec_env("waterworld", n_agents=n_agents, n_envs=n_envs, seed=0, preset="paper")
+    rng = np.random.default_rng(0)
+    shape = (n_envs, n_agents, env.act_dim)
+    for _ in range(WARMUP_STEPS):
+        env.step(rng.uniform(-1.0, 1.0, shape).astype(np.float32))
+    steps, start = 0, time.perf_counter()
+    while time.perf_counter() - start < seconds:
+        env.step(rng.uniform(-1.0, 1.0, shape).astype(np.float32))  # auto-resets at the time limit
+        steps += 1
+    return steps * n_envs * n_agents / (time.perf_counter() - start)
+
+
+def reference_agent_steps_per_s(python: Path, n_agents: int, seconds: float) -> dict:
+    job = {"n_agents": n_agents, "kwargs": REFERENCE_KWARGS, "warmup": WARMUP_STEPS, "seconds": seconds}
+    env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1"}
+    env.pop("PYTHONPATH", None)
+    r = subprocess.run([str(python), "-c", _REFERENCE_SCRIPT, json.dumps(job)], capture_output=True,
+                       text=True, env=env, cwd=python.parent, timeout=seconds + 300)
+    lines = [line for line in r.stdout.splitlines() if line.startswith("{")]
+    if r.returncode != 0 or not lines:
+        last = (r.stderr.strip().splitlines() or ["no output"])[-1]
+        raise BenchError(f"the reference waterworld_v4 run failed (exit {r.returncode}): {last}")
+    return json.loads(lines[-1])
+
+
+def ensure_reference_venv(venv: Path = REFERENCE_VENV) -> Path:
+    """The reference environment's python, creating or repairing the environment first.
+
+    Reused when a marker file records the installed requirements; pip's output goes to
+    ``<venv>-install.log``."""
+    python = venv / ("Scripts/python.exe" if os.name == "nt" else "bin/python")
+    marker = venv / ".fle-requirements"
+    wanted = "\n".join(REFERENCE_REQUIREMENTS)
+    if python.exists() and marker.exists() and marker.read_text(encoding="utf-8") == wanted:
+        return python
+    venv.parent.mkdir(parents=True, exist_ok=True)
+    log = venv.parent / f"{venv.name}-install.log"
+    print(f"fle bench env: installing {', '.join(REFERENCE_REQUIREMENTS)} into {venv} (once) ...",
+          file=sys.stderr)
+    with open(log, "w", encoding="utf-8") as out:
+        steps = [] if python.exists() else [[sys.executable, "-m", "venv", str(venv)]]
+        steps.append([str(python), "-m", "pip", "install", "--disable-pip-version-check",
+                      *REFERENCE_REQUIREMENTS])
+        for cmd in steps:
+            r = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT)
+            if r.returncode != 0:
+                raise BenchError(f"'{' '.join(cmd[:4])} ...' failed (exit {r.returncode}); see {log}")
+    marker.write_text(wanted, encoding="utf-8")
+    return python
+
+
+def machine_info() -> dict:
+    info = {"platform": platform.platform(), "processor": platform.processor() or platform.machine(),
+            "cpu_count": os.cpu_count(), "python": platform.python_version(), "numpy": np.__version__}
+    if hasattr(os, "getloadavg"):
+        info["load_average_1min"] = os.getloadavg()[0]  # the machine may be shared: say how busy it was
+    return info

@@ -38,7 +38,9 @@ class GroupedMLP(nn.Module):
             self.weights.append(nn.Parameter(w))
             self.biases.append(nn.Parameter(b))
         self.out_act = out_act
-        self.act = {"relu": torch.relu, "tanh": torch.tanh}[activation]
+        # In place: baddbmm's backward needs its inputs, not its output, so the activation can
+        # overwrite it and save one allocation and one pass over memory per layer.
+        self.act = {"relu": torch.relu_, "tanh": torch.tanh_}[activation]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``x``: ``[batch, n_agents, in]`` -> ``[batch, n_agents, out]``.

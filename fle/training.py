@@ -18,6 +18,7 @@ from fle.algos.maddpg import OUNoise
 from fle.buffer import ReplayBuffer
 from fle.config import Config, to_dict
 from fle.envs.registry import get_env_spec, resolve_settings
+from fle.system import tune_allocator
 from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, load_checkpoint, save_checkpoint,
                       truncate_metrics)
 
@@ -109,6 +110,7 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     device = resolve_device(cfg.device)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
+    tune_allocator()
     rng = seed_everything(cfg.seed)
     env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
     learner = make_learner(cfg, env, device)

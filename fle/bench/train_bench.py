@@ -1,0 +1,247 @@
+"""``fle bench train``: the trainer's speed against references measured in the same run.
+
+1. against a plain per-agent PyTorch loop (update rounds per second, same sizes);
+2. against BenchMARL's MADDPG on 2-walker Multi-Walker (env frames and updates per second,
+   identical settings on both sides), at BenchMARL's defaults and at the paper's sizes;
+3. against the hardware: matmul FLOP per second of a whole update step at the paper's sizes
+   over this machine's measured matmul peak;
+4. memory: replay bytes per stored transition over one copy of (obs, action, reward, done);
+5. scaling: seconds per training step (one env step and one update) for N = 2, 5, 10, 20.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch.utils.flop_counter import FlopCounterMode
+
+from fle.algos import ALGOS
+from fle.bench import plain_loop
+from fle.buffer import Batch, ReplayBuffer
+from fle.config import build_config
+from fle.system import tune_allocator
+from fle.training import Counters, TrainLoop, make_buffer, make_env, make_learner, seed_everything
+from fle.algos.maddpg import OUNoise
+
+CPU_SIZES = {"actor_hidden": [64, 64], "critic_hidden": [128, 128], "batch_size": 256}
+PAPER_SIZES = {"actor_hidden": [512, 128], "critic_hidden": [1024, 512, 256], "batch_size": 1000}
+OBS_DIM, ACT_DIM = 31, 4  # Multi-Walker's walker: 31 observations, 4 torques
+
+
+class BenchArgError(ValueError):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise BenchArgError(f"fle bench train: {message}")
+
+
+def learner_for(algo: str, n_agents: int, sizes: dict, activation: str = "relu"):
+    # No gradient clipping: the plain loop has none, and both sides must do the same work.
+    cfg = build_config({"env": "turnplate", "agents": n_agents, "algo": algo, "commander_hidden": sizes["critic_hidden"],
+                        "activation": activation, "grad_clip": None, **sizes})
+    torch.manual_seed(0)
+    return ALGOS[algo].cls(cfg, n_agents, OBS_DIM, ACT_DIM, torch.device("cpu"))
+
+
+def random_batch(n_agents: int, batch: int) -> Batch:
+    g = torch.Generator().manual_seed(0)
+    return Batch(torch.randn(batch, n_agents, OBS_DIM, generator=g), torch.rand(batch, n_agents, ACT_DIM, generator=g) * 2 - 1,
+                 torch.randn(batch, n_agents, generator=g), torch.randn(batch, n_agents, OBS_DIM, generator=g),
+                 torch.zeros(batch))
+
+
+def update_rate(learner, batch: Batch, seconds: float) -> float:
+    """Update rounds per second on a fixed batch (the same data work as the plain loop)."""
+    for _ in range(3):
+        learner.update(batch)
+    best, deadline = 0.0, time.perf_counter() + seconds
+    while time.perf_counter() < deadline:  # best of short repeats: the machine is noisy
+        t, k = time.perf_counter(), 0
+        while time.perf_counter() - t < seconds / 5:
+            learner.update(batch)
+            k += 1
+        best = max(best, k / (time.perf_counter() - t))
+    return best
+
+
+def update_flops(learner, batch: Batch) -> int:
+    with FlopCounterMode(display=False) as counter:
+        learner.update(batch)
+    return int(counter.get_total_flops())
+
+
+def vs_plain_loop(seconds: float) -> dict:
+    out = {}
+    for n in (2, 5):
+        ours = update_rate(learner_for("maddpg", n, CPU_SIZES), random_batch(n, CPU_SIZES["batch_size"]), seconds)
+        plain = plain_loop.plain_loop_rounds_per_s(n, OBS_DIM, ACT_DIM, CPU_SIZES["actor_hidden"],
+                                                   CPU_SIZES["critic_hidden"], CPU_SIZES["batch_size"], seconds=seconds)
+        fle = update_rate(learner_for("fle", n, CPU_SIZES), random_batch(n, CPU_SIZES["batch_size"]), seconds)
+        out[n] = {"ours_rounds_per_s": ours, "plain_rounds_per_s": plain, "ratio": ours / plain,
+                  "fle_rounds_per_s": fle}
+        print(f"[1] cpu sizes, {n} agents: ours {ours:.1f} rounds/s (fle {fle:.1f}), plain loop {plain:.1f}: "
+              f"{ours / plain:.2f}x")
+    return out
+
+
+def flops_efficiency(seconds: float) -> dict:
+    n = 2
+    learner, batch = learner_for("maddpg", n, PAPER_SIZES), random_batch(n, PAPER_SIZES["batch_size"])
+    flops = update_flops(learner, batch)
+    rate = update_rate(learner, batch, seconds)
+    peak = plain_loop.matmul_peak_flops()
+    plain = plain_loop.plain_loop_rounds_per_s(n, OBS_DIM, ACT_DIM, PAPER_SIZES["actor_hidden"],
+                                               PAPER_SIZES["critic_hidden"], PAPER_SIZES["batch_size"], seconds=seconds)
+    plain_flops = plain_loop.count_update_flops(n, OBS_DIM, ACT_DIM, PAPER_SIZES["actor_hidden"],
+                                                PAPER_SIZES["critic_hidden"], PAPER_SIZES["batch_size"])
+    eff = flops * rate / peak
+    print(f"[3] paper sizes, 2 agents: {flops / 1e9:.2f} GFLOP per update x {rate:.2f}/s = "
+          f"{flops * rate / 1e9:.1f} GFLOP/s; matmul peak {peak / 1e9:.1f} GFLOP/s: {100 * eff:.0f}% "
+          f"(plain loop: {plain:.2f} rounds/s, {plain_flops / 1e9:.2f} GFLOP each, {100 * plain * plain_flops / peak:.0f}%)")
+    return {"update_flops": flops, "updates_per_s": rate, "matmul_peak_flops": peak, "efficiency": eff,
+            "plain_rounds_per_s": plain, "plain_update_flops": plain_flops, "plain_efficiency": plain * plain_flops / peak}
+
+
+def replay_bytes_ratio() -> dict:
+    n, obs, act, cap = 2, OBS_DIM + 2, ACT_DIM, 100_000
+    buf = ReplayBuffer(cap, 8, n, obs, act)
+    one_copy = n * obs * 4 + n * act * 4 + n * 4 + 1
+    ratio = buf.nbytes() / (cap * one_copy)
+    print(f"[4] replay: {buf.nbytes() / cap:.1f} bytes per transition, one copy {one_copy}: {ratio:.3f}x "
+          f"(truncation side table grows with episodes: +{(n * obs * 4) / 300 / one_copy:.4f}x at 300-step episodes)")
+    return {"bytes_per_transition": buf.nbytes() / cap, "one_copy_bytes": one_copy, "ratio": ratio}
+
+
+def trainer_rates(settings: dict, iterations: int, env_preset: str = "default") -> dict:
+    """Our trainer on 2-walker Multi-Walker with BenchMARL-style iterations: collect
+    ``frames_per_batch`` frames over ``n_envs`` copies, then ``n_optimizer_steps`` updates."""
+    n_envs = settings["n_envs"]
+    per_iter = settings["frames_per_batch"] // n_envs
+    cfg = build_config({
+        "env": "multiwalker", "agents": 2, "algo": "maddpg", "env_preset": env_preset, "n_envs": n_envs,
+        "actor_hidden": settings["actor_hidden"], "critic_hidden": settings["critic_hidden"],
+        "activation": settings["activation"], "batch_size": settings["batch_size"],
+        "buffer_size": settings["buffer_size"], "update_every": per_iter,
+        "updates_per_round": settings["n_optimizer_steps"], "learning_starts": 0, "grad_clip": None,
+        "env_workers": settings.get("env_workers", 0), "torch_threads": settings.get("torch_threads", 0),
+        "steps": 10**9,
+    })
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
+    rng = seed_everything(0)
+    env = make_env(cfg, cfg.n_envs, 0, cfg.env_workers)
+    learner = make_learner(cfg, env, torch.device("cpu"))
+    buffer = make_buffer(cfg, env)
+    noise = OUNoise((n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)
+    c = Counters()
+    loop = TrainLoop(cfg, env, learner, buffer, noise, rng, c, torch.device("cpu"))
+    obs = env.reset(seed=0)
+    try:
+        for _ in range(per_iter):  # warm-up iteration (BenchMARL's first iteration is not timed either)
+            obs = loop.iterate(obs)
+        t, frames0, updates0 = time.perf_counter(), c.env_steps, c.updates
+        for _ in range(iterations * per_iter):
+            obs = loop.iterate(obs)
+        wall = time.perf_counter() - t
+    finally:
+        env.close()
+    return {"frames_per_s": (c.env_steps - frames0) / wall, "updates_per_s": (c.updates - updates0) / wall,
+            "wall_s": wall, "iterations": iterations}
+
+
+def vs_benchmarl(budget_s: float, threads: int | None) -> dict:
+    from fle.bench import benchmarl_ref
+
+    out = {}
+    for name, settings in (("default", dict(benchmarl_ref.BENCHMARL_DEFAULTS)), ("paper", benchmarl_ref.paper_settings())):
+        ref = benchmarl_ref.benchmarl_rates(settings, budget_s, threads=threads)
+        used = ref["settings"]
+        ours = trainer_rates({**used, "torch_threads": threads or 0}, used["n_iters"])
+        ratio = ours["frames_per_s"] / ref["frames_per_s"]
+        out[name] = {"ours": ours, "benchmarl": ref, "ratio": ratio,
+                     "updates_ratio": ours["updates_per_s"] / ref["updates_per_s"]}
+        print(f"[2] BenchMARL {name}: ours {ours['frames_per_s']:.0f} frames/s, {ours['updates_per_s']:.1f} updates/s; "
+              f"BenchMARL {ref['frames_per_s']:.0f} frames/s, {ref['updates_per_s']:.1f} updates/s: {ratio:.2f}x frames")
+    return out
+
+
+def step_time_by_n(seconds: float) -> dict:
+    from fle.envs.registry import env_names
+
+    env_name = "waterworld" if "waterworld" in env_names() else "turnplate"
+    out = {}
+    for n in (2, 5, 10, 20):
+        cfg = build_config({"env": env_name, "agents": n, "algo": "fle", "n_envs": 1, "update_every": 1,
+                            "updates_per_round": 1, "learning_starts": 0, "steps": 10**9, **CPU_SIZES,
+                            "commander_hidden": CPU_SIZES["critic_hidden"]})
+        rng = seed_everything(0)
+        env = make_env(cfg, 1, 0)
+        learner = make_learner(cfg, env, torch.device("cpu"))
+        loop = TrainLoop(cfg, env, learner, make_buffer(cfg, env), OUNoise((1, n, env.act_dim), 0.15, 0.2, rng), rng,
+                         Counters(), torch.device("cpu"))
+        obs = env.reset(seed=0)
+        for _ in range(cfg.batch_size):
+            obs = loop.iterate(obs)
+        best, deadline = math.inf, time.perf_counter() + seconds
+        while time.perf_counter() < deadline:
+            t = time.perf_counter()
+            for _ in range(10):
+                obs = loop.iterate(obs)
+            best = min(best, (time.perf_counter() - t) / 10)
+        env.close()
+        out[n] = best
+        print(f"[5] {env_name}, {n} agents (fle, cpu sizes): {1000 * best:.2f} ms per training step")
+    return out
+
+
+def machine() -> dict:
+    return {"platform": platform.platform(), "processor": platform.processor(), "cpu_count": os.cpu_count(),
+            "python": platform.python_version(), "torch": torch.__version__, "torch_threads": torch.get_num_threads(),
+            "numpy": np.__version__, "date": time.strftime("%Y-%m-%d")}
+
+
+def main(argv: list[str]) -> int:
+    p = _Parser(prog="fle bench train", description=__doc__)
+    p.add_argument("--json", help="write the results here")
+    p.add_argument("--seconds", type=float, default=4.0, help="timing per measurement (items 1, 3, 5)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads on both sides (default 1)")
+    p.add_argument("--benchmarl-budget", type=float, default=180.0, help="seconds per BenchMARL run")
+    p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
+    try:
+        args = p.parse_args(argv)
+        if args.seconds <= 0 or args.threads < 1 or args.benchmarl_budget <= 0:
+            raise BenchArgError("fle bench train: --seconds, --threads and --benchmarl-budget must be positive")
+    except BenchArgError as exc:
+        print(f"error: {exc}", file=__import__("sys").stderr)
+        return 2
+    torch.set_num_threads(args.threads)
+    tune_allocator()  # for both sides alike: they run in this process
+    result = {"machine": machine(), "settings": {"threads": args.threads, "seconds": args.seconds}}
+    plain = vs_plain_loop(args.seconds)
+    result["vs_plain_loop"] = plain
+    result["vs_plain_loop_ratio"] = min(v["ratio"] for v in plain.values())
+    flops = flops_efficiency(args.seconds)
+    result["flops"] = flops
+    result["flops_efficiency"] = flops["efficiency"]
+    mem = replay_bytes_ratio()
+    result["replay"] = mem
+    result["replay_bytes_ratio"] = mem["ratio"]
+    result["step_time_by_n"] = step_time_by_n(args.seconds)
+    if not args.skip_benchmarl:
+        bm = vs_benchmarl(args.benchmarl_budget, args.threads)
+        result["vs_benchmarl"] = bm
+        result["vs_benchmarl_ratio_default"] = bm["default"]["ratio"]
+        result["vs_benchmarl_ratio_paper"] = bm["paper"]["ratio"]
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2, default=float) + "\n")
+    return 0

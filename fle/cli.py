@@ -70,6 +70,9 @@ def build_parser() -> Parser:
 
     sw = sub.add_parser("sweep", help="multi-seed sweeps on Ray (see `fle sweep --help`)", add_help=False)
     sw.add_argument("rest", nargs=argparse.REMAINDER)
+    ins = sub.add_parser("inspect", help="latent heatmaps, sampled trajectories, t-SNE (see `fle inspect --help`)",
+                         add_help=False)
+    ins.add_argument("rest", nargs=argparse.REMAINDER)
     rp = sub.add_parser("report", help="tables and plots from run folders (see `fle report --help`)", add_help=False)
     rp.add_argument("rest", nargs=argparse.REMAINDER)
     return p
@@ -251,6 +254,12 @@ def cmd_sweep(args) -> int:
     return sweep_main(args.rest)
 
 
+def cmd_inspect(args) -> int:
+    from fle.inspect import main as inspect_main
+
+    return inspect_main(args.rest)
+
+
 def cmd_report(args) -> int:
     from fle.report import main as report_main
 
@@ -265,7 +274,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args = build_parser().parse_args(argv)
         return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench,
-                "sweep": cmd_sweep, "report": cmd_report}[args.command](args)
+                "sweep": cmd_sweep, "report": cmd_report, "inspect": cmd_inspect}[args.command](args)
     except (UsageError, ConfigError, EnvError, RunError) as exc:
         print(f"error: {exc}" if not str(exc).startswith("fle") else str(exc), file=sys.stderr)
         return EXIT_BAD_INPUT

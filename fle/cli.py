@@ -266,6 +266,11 @@ def cmd_report(args) -> int:
     return report_main(args.rest)
 
 
+def one_line(message: str) -> str:
+    """User-supplied text inside a message (a key with a line break) must not split it."""
+    return message.replace("\r", "\\r").replace("\n", "\\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     from fle.envs.registry import EnvError
     from fle.runs import RunError
@@ -276,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
         return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench,
                 "sweep": cmd_sweep, "report": cmd_report, "inspect": cmd_inspect}[args.command](args)
     except (UsageError, ConfigError, EnvError, RunError) as exc:
-        print(f"error: {exc}" if not str(exc).startswith("fle") else str(exc), file=sys.stderr)
+        print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)
         return EXIT_BAD_INPUT
     except NumericalFault as exc:
         print(f"error: {exc}; the run stopped, its last checkpoint is intact", file=sys.stderr)

@@ -111,7 +111,7 @@ def coerce_fields(cls, values: dict[str, Any], prefix: str = ""):
     for key in values:
         if key not in fields:
             raise ConfigError(
-                f"unknown setting '{prefix}{key}': valid {prefix or ''}settings are "
+                f"unknown setting {prefix + str(key)!r}: valid {prefix or ''}settings are "
                 f"{', '.join(prefix + k for k in sorted(fields))}"
             )
     kwargs = {}

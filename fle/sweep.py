@@ -109,21 +109,27 @@ def parse_sets(items: list[str]) -> dict[str, str]:
     return out
 
 
-def read_sweep_config(path: str) -> tuple[dict[str, Any], dict[str, list]]:
-    """CONFIG.yaml -> (base settings, grid: setting -> values), both with ``env.<key>`` keys."""
+def read_sweep_config(path: str) -> tuple[dict[str, Any], list[dict[str, list]]]:
+    """CONFIG.yaml -> (base settings, grids). ``sweep:`` is one grid (setting -> values) or a
+    list of them, whose union is swept: a list lets one file hold settings that do not form a
+    product, such as each environment with its own agent counts."""
     data = load_yaml(path)
-    grid = data.pop("sweep", None) or {}
-    if not isinstance(grid, dict):
-        raise ConfigError(f"sweep: in '{path}' expected a mapping of setting: [values], e.g. sweep: {{agents: [2, 5]}}")
-    for key, values in grid.items():
-        if not isinstance(values, list) or not values:
-            raise ConfigError(f"sweep.{key}: got {values!r}, expected a non-empty list of values")
-        if len({yaml.safe_dump(v) for v in values}) != len(values):
-            raise ConfigError(f"sweep.{key}: lists a value twice")
+    grids = data.pop("sweep", None) or {}
+    grids = grids if isinstance(grids, list) else [grids]
+    for i, grid in enumerate(grids):
+        where = "sweep" if len(grids) == 1 else f"sweep[{i}]"
+        if not isinstance(grid, dict):
+            raise ConfigError(f"{where}: in '{path}' expected a mapping of setting: [values], "
+                              f"e.g. sweep: {{agents: [2, 5]}}")
+        for key, values in grid.items():
+            if not isinstance(values, list) or not values:
+                raise ConfigError(f"{where}.{key}: got {values!r}, expected a non-empty list of values")
+            if len({yaml.safe_dump(v) for v in values}) != len(values):
+                raise ConfigError(f"{where}.{key}: lists a value twice")
     for key, where in PER_RUN_KEYS.items():
         if key in data:
             raise ConfigError(f"{key}: a sweep sets it per run ({where}); remove it from '{path}'")
-    return flat(data), grid
+    return flat(data), [dict(g) for g in grids]
 
 
 def flat(layer: dict[str, Any]) -> dict[str, Any]:
@@ -179,33 +185,39 @@ def grid_points(grid: dict[str, list]) -> list[dict[str, Any]]:
 def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
     """Every run of the sweep with what to do about it, and each point's config layer; raises
     ConfigError for anything wrong before a single run starts."""
-    base, grid = read_sweep_config(args.config)
-    algos = choose_algos(args, grid)
-    seeds = choose_seeds(args, grid)
+    base, grids = read_sweep_config(args.config)
     sets = flat(parse_sets(args.set))
-    clash = sorted(set(sets) & ({*PER_RUN_KEYS} | set(flat(grid))))
+    swept = {k for g in grids for k in flat(g)}
+    clash = sorted(set(sets) & ({*PER_RUN_KEYS} | swept))
     if clash:
         raise ConfigError(f"--set {clash[0]}: the sweep sets it per run; change it in '{args.config}' instead")
     out = Path(args.out or f"runs/sweep-{Path(args.config).stem}").absolute()
     runs, layers, names = [], {}, {}
-    for point in grid_points(grid):
-        name = point_name(point)
-        if name in names:
-            raise ConfigError(f"sweep: grid points {names[name]} and {point} share the folder name '{name}'")
-        names[name] = point
-        layer = {**base, **flat(point), **sets}
-        layer_path = out / name / "point.yaml"
-        layers[layer_path] = layer
-        for algo in algos:
-            for seed in seeds:
-                where = f"{name}/{algo}/s{seed}"
-                try:
-                    cfg = build_config(layer, {"algo": algo, "seed": seed})
-                except ConfigError as exc:
-                    raise ConfigError(f"{where}: {exc}") from None
-                path = out / name / algo / f"s{seed}"
-                runs.append(Run(name, algo, seed, path, layer_path, cfg.steps, existing_action(path, cfg, where)))
+    for grid in grids:
+        algos = choose_algos(args, grid)  # takes algo and seed out of the grid
+        seeds = choose_seeds(args, grid)
+        for point in grid_points(grid):
+            name = point_name(point)
+            if name in names:
+                raise ConfigError(f"sweep: grid points {names[name]} and {point} share the folder name '{name}'")
+            names[name] = point
+            layer = {**base, **flat(point), **sets}
+            layer_path = out / name / "point.yaml"
+            layers[layer_path] = layer
+            for algo in algos:
+                for seed in seeds:
+                    runs.append(plan_run(out, name, layer, layer_path, algo, seed))
     return out, runs, layers
+
+
+def plan_run(out: Path, name: str, layer: dict, layer_path: Path, algo: str, seed: int) -> Run:
+    where = f"{name}/{algo}/s{seed}"
+    try:
+        cfg = build_config(layer, {"algo": algo, "seed": seed})
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    path = out / name / algo / f"s{seed}"
+    return Run(name, algo, seed, path, layer_path, cfg.steps, existing_action(path, cfg, where))
 
 
 def existing_action(path: Path, cfg, where: str) -> str:
@@ -273,12 +285,12 @@ def train_in_subprocess(argv: list[str], log_path: str) -> int:
 # -- the sweep ----------------------------------------------------------------------------------
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    workers = parse_positive("--workers", args.workers) if args.workers is not None else None
+    out, runs, layers = plan(args)
     try:
         import ray
     except ImportError:
         raise ConfigError(RAY_MISSING) from None
-    workers = parse_positive("--workers", args.workers) if args.workers is not None else None
-    out, runs, layers = plan(args)
     todo = [r for r in runs if r.action in ("start", "restart", "resume")]
     counts = {a: sum(r.action == a for r in runs) for a in ("skip", "skip-failed", "start", "restart", "resume")}
     print(f"sweep {out}: {len(runs)} runs; {counts['skip']} complete, {counts['skip-failed']} failed before "

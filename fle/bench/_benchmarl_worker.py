@@ -9,8 +9,9 @@ Usage::
     python _benchmarl_worker.py run '<settings JSON>'   # time a run
     python _benchmarl_worker.py defaults                # BenchMARL's own default settings
 
-Either way the last line on stdout is one JSON object; everything else BenchMARL prints is
-sent to stderr so that the line stays parseable.
+Either way the last line on stdout is one JSON object (``run`` also prints one, marked
+``"partial": true``, after every timed iteration, so that a run killed at the parent's hard time
+limit still reports what it finished); everything else BenchMARL prints is sent to stderr.
 
 Settings (all required, the parent fills them in): actor_hidden, critic_hidden, activation
 ('relu'|'tanh'), batch_size, frames_per_batch, n_optimizer_steps, n_envs, share_params,
@@ -99,6 +100,7 @@ class _Timer(Callback):
         super().__init__()
         self.max_timed = max_timed
         self.budget = budget
+        self.on_timed = None  # called after every timed iteration (the worker reports progress)
         self.ends: dict[int, float] = {}
         self.collected: dict[int, float] = {}
         self.frames: dict[int, int] = {}
@@ -123,6 +125,8 @@ class _Timer(Callback):
         self.ends[it] = time.perf_counter()  # the last group's end closes the iteration
         if group != list(self.experiment.train_group_map)[-1] or it == 0:
             return
+        if self.on_timed is not None:
+            self.on_timed()
         last = self.ends[it] - self.ends[it - 1]
         if it < self.max_timed and time.perf_counter() - _START + last > self.budget:
             raise _StopTiming  # the next iteration would not fit in the budget
@@ -206,6 +210,39 @@ def _run(s: dict) -> dict:
                             critic_model_config=critic, seed=int(s["seed"]), config=exp,
                             callbacks=[timer])
     setup_s = time.perf_counter() - t_setup
+
+    def summary(stopped_early: bool, partial: bool) -> dict:
+        timed = sorted(i for i in timer.ends if i >= 1 and i - 1 in timer.ends)
+        if not timed:
+            raise RuntimeError("no timed iteration completed")
+        wall = timer.ends[timed[-1]] - timer.ends[0]
+        frames = sum(timer.frames[i] for i in timed)
+        steps = sum(timer.steps.get(i, 0) for i in timed)
+        collect = sum(timer.collected[i] - timer.ends[i - 1] for i in timed)
+        used = dict(s)
+        used["n_iters"] = len(timed)
+        return {
+            "frames_per_s": frames / wall,
+            "updates_per_s": steps / wall,
+            "frames": frames,
+            "optimizer_steps": steps,
+            "wall_s": wall,
+            "collect_s": collect,
+            "train_s": wall - collect,
+            "setup_s": setup_s,
+            "warmup_s": timer.ends[0] - (t_setup + setup_s),
+            "n_iters_timed": len(timed),
+            "stopped_early": stopped_early,
+            "partial": partial,
+            "group_map": {g: list(a) for g, a in experiment.group_map.items()},
+            "default_n_walkers": default_walkers,
+            "settings": used,
+            "versions": _versions(),
+        }
+
+    # A line after every timed iteration: if the parent has to kill this process at its hard
+    # time limit, the iterations finished so far still count.
+    timer.on_timed = lambda: _emit(summary(stopped_early=False, partial=True))
     stopped_early = False
     try:
         experiment.run()
@@ -213,34 +250,15 @@ def _run(s: dict) -> dict:
         stopped_early = True  # run() has closed the experiment before re-raising
     finally:
         shutil.rmtree(save_dir, ignore_errors=True)
+    return summary(stopped_early, partial=False)
 
-    timed = sorted(i for i in timer.ends if i >= 1 and i - 1 in timer.ends)
-    if not timed:
-        raise RuntimeError("no timed iteration completed")
-    wall = timer.ends[timed[-1]] - timer.ends[0]
-    frames = sum(timer.frames[i] for i in timed)
-    steps = sum(timer.steps.get(i, 0) for i in timed)
-    collect = sum(timer.collected[i] - timer.ends[i - 1] for i in timed)
-    groups = {g: list(a) for g, a in experiment.group_map.items()}
-    used = dict(s)
-    used["n_iters"] = len(timed)
-    return {
-        "frames_per_s": frames / wall,
-        "updates_per_s": steps / wall,
-        "frames": frames,
-        "optimizer_steps": steps,
-        "wall_s": wall,
-        "collect_s": collect,
-        "train_s": wall - collect,
-        "setup_s": setup_s,
-        "warmup_s": timer.ends[0] - (t_setup + setup_s),
-        "n_iters_timed": len(timed),
-        "stopped_early": stopped_early,
-        "group_map": groups,
-        "default_n_walkers": default_walkers,
-        "settings": used,
-        "versions": _versions(),
-    }
+
+_RESULT_STREAM = None
+
+
+def _emit(obj: dict) -> None:
+    """One JSON line on the result stream (the real stdout)."""
+    print(json.dumps(obj, default=str), file=_RESULT_STREAM or sys.stdout, flush=True)
 
 
 def main(argv: list[str]) -> int:
@@ -249,7 +267,8 @@ def main(argv: list[str]) -> int:
     sys.stdout.flush()
     result_fd = os.dup(1)
     os.dup2(2, 1)
-    out = os.fdopen(result_fd, "w")
+    global _RESULT_STREAM
+    _RESULT_STREAM = os.fdopen(result_fd, "w")
     try:
         if argv[:1] == ["defaults"] and len(argv) == 1:
             result = _defaults()
@@ -259,9 +278,9 @@ def main(argv: list[str]) -> int:
             print("usage: _benchmarl_worker.py defaults | run '<settings JSON>'", file=sys.stderr)
             return 2
     except BaseException as err:  # also as JSON, so the parent can show one line
-        print(json.dumps({"error": f"{type(err).__name__}: {err}"}), file=out, flush=True)
+        _emit({"error": f"{type(err).__name__}: {err}"})
         raise
-    print(json.dumps(result, default=str), file=out, flush=True)
+    _emit(result)
     return 0
 
 

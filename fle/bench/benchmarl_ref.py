@@ -226,6 +226,17 @@ def ensure_benchmarl_venv(venv_dir: Path | str | None = None, quiet: bool = True
     return py
 
 
+def _last_json(text: str) -> dict | None:
+    for line in reversed(text.splitlines()):
+        try:
+            obj = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(obj, dict):
+            return obj
+    return None
+
+
 def _run_worker(args: list[str], timeout: float, venv_dir: Path | str | None) -> dict:
     py = ensure_benchmarl_venv(venv_dir)
     env = _isolated_env()
@@ -234,21 +245,21 @@ def _run_worker(args: list[str], timeout: float, venv_dir: Path | str | None) ->
         try:
             r = subprocess.run([str(py), str(WORKER), *args], capture_output=True, text=True,
                                timeout=timeout, cwd=cwd, env=env)
-        except subprocess.TimeoutExpired:
-            raise BenchmarlError(f"BenchMARL's run did not finish within {timeout:.0f} s") from None
-    result = None
-    for line in reversed(r.stdout.splitlines()):
-        try:
-            result = json.loads(line)
-            break
-        except json.JSONDecodeError:
-            continue
-    if isinstance(result, dict) and "error" in result:
+        except subprocess.TimeoutExpired as exc:
+            # The worker prints a partial result after every timed iteration: use the last one.
+            out = exc.stdout.decode(errors="replace") if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+            partial = _last_json(out)
+            if partial is not None and "error" not in partial:
+                partial["stopped_early"] = True
+                return partial
+            raise BenchmarlError(
+                f"BenchMARL's run did not finish a timed iteration within {timeout:.0f} s"
+            ) from None
+    result = _last_json(r.stdout)
+    if result is not None and "error" in result:
         raise BenchmarlError(f"BenchMARL's run failed: {result['error']}")
-    if r.returncode != 0 or not isinstance(result, dict):
-        raise BenchmarlError(
-            f"BenchMARL's worker exited {r.returncode}: {_last_error_line(r.stderr)}"
-        )
+    if r.returncode != 0 or result is None:
+        raise BenchmarlError(f"BenchMARL's worker exited {r.returncode}: {_last_error_line(r.stderr)}")
     return result
 
 
@@ -266,14 +277,19 @@ def benchmarl_rates(
     ``seconds_budget`` is the wall time for the worker process, start-up and warm-up included:
     the run stops before ``n_iters`` timed iterations when the next one would not fit (at least
     one is always timed; ``settings['n_iters']`` in the result says how many were), and the
-    process is killed at ``1.5 * seconds_budget + 120`` s. The environment is created first
-    if needed (minutes, not counted in the budget). ``threads`` sets torch's thread count in
-    the worker (None: torch's default).
+    process is killed at ``1.5 * seconds_budget + 120`` s, keeping the iterations it finished
+    (``killed_at_limit``); with none finished, :class:`BenchmarlError` is raised. The
+    environment is created first if needed (minutes, not counted in the budget). ``threads``
+    sets torch's thread count in the worker (None: torch's default).
+
+    Frames are environment steps (one step of one Multi-Walker copy, all walkers acting);
+    one optimiser step updates every agent's actor and critic once, then the targets.
 
     Returns ``frames_per_s``, ``updates_per_s``, ``settings`` (as used), ``versions``
     (benchmarl, torchrl, tensordict, torch, pettingzoo) and details: ``frames``,
     ``optimizer_steps``, ``wall_s``, ``collect_s``, ``train_s``, ``setup_s``, ``warmup_s``,
-    ``stopped_early``, ``group_map``, ``n_walkers`` and ``default_n_walkers`` (BenchMARL's).
+    ``process_s``, ``stopped_early``, ``killed_at_limit``, ``group_map``, ``n_walkers``,
+    ``default_n_walkers`` (BenchMARL's) and ``threads``.
     """
     s = _check_settings(dict(settings))
     if not seconds_budget > 0:
@@ -300,6 +316,7 @@ def benchmarl_rates(
         "warmup_s": out["warmup_s"],
         "process_s": time.perf_counter() - t0,
         "stopped_early": out["stopped_early"],
+        "killed_at_limit": bool(out.get("partial", False)),
         "group_map": out["group_map"],
         "n_walkers": out["settings"]["n_walkers"],
         "default_n_walkers": out["default_n_walkers"],

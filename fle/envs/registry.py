@@ -99,8 +99,18 @@ def resolve_settings(spec: EnvSpec, n_agents: int, preset: str, overrides: dict[
         values.update(spec.presets[preset](n_agents))
     values.update(overrides)
     if spec.settings is None:
-        return {k: yaml.safe_load(v) if isinstance(v, str) else v for k, v in values.items()}
+        return {k: _yaml_scalar(v) for k, v in values.items()}
     return coerce_fields(spec.settings, values, prefix="env.")
+
+
+def _yaml_scalar(value):
+    """A ``--set`` string read as YAML (``3`` -> 3, ``true`` -> True); kept as text otherwise."""
+    if not isinstance(value, str):
+        return value
+    try:
+        return yaml.safe_load(value)
+    except yaml.YAMLError:
+        return value
 
 
 def make_vec_env(name: str, n_agents: int, n_envs: int = 1, seed: int | None = None,

@@ -1,0 +1,455 @@
+"""``fle inspect``: look inside a trained run, as the paper's Section 4.4 does.
+
+    fle inspect heatmap RUN_DIR [--samples 1000] [--seed K] [--bins 40] [--checkpoint latest|best] [--out DIR]
+    fle inspect trajectories RUN_DIR [--samples 10] [--steps 200] [--seed K] [--checkpoint latest|best] [--out DIR]
+    fle inspect tsne RUN_DIR [RUN_DIR ...] [--steps 20] [--episodes 10] [--seed K] [--perplexity 30] [--out DIR]
+
+- ``heatmap`` (Figure 7): the didactic Waterworld scene in ``samples`` copies, one policy call
+  with a fresh latent sample per copy, and a 2-D histogram of each agent's next position; writes
+  ``heatmap.png`` and ``heatmap.json`` (the shares of samples in which both agents head for the
+  same target, and every action and next position).
+- ``trajectories`` (Figure 6): ``samples`` rollouts of one fixed-seed Waterworld game that differ
+  only in their latent samples; writes ``trajectories.png`` and ``trajectories.npz``.
+- ``tsne`` (Figure 5): the joint (o_1..o_N, a_1..a_N) tuples of the first ``steps`` steps of
+  ``episodes`` episodes, for each run and checkpoint, embedded together in 2-D by t-SNE (needs
+  scikit-learn, the ``inspect`` extra); writes ``tsne.png`` and ``tsne.csv``.
+
+Every command loads a run folder's config and checkpoint with the project's own functions and
+acts as ``fle eval`` does: FLE samples ``z_g`` (mode ``eval_sample``), the other algorithms act
+deterministically (no action noise). Output goes to ``--out``, by default ``RUN_DIR/inspect/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from fle.algos.fle import FLE
+from fle.config import Config, ConfigError, build_config
+from fle.runs import RunError, RunFolder, load_checkpoint
+from fle.training import make_env, make_learner
+
+DPI = 90
+AGENT_MARKERS = ("o", "s", "^")  # the trajectory plot shows at most this many agents
+CHECKPOINT_MARKERS = ("v", "s", "o", "^", "D")  # the paper's Figure 5 uses v, s, o for 0k, 5k, 10k
+CHECKPOINTS = ("latest", "best")  # all the trainer keeps (``fle/training.py: train``)
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line through the CLI's bad-input handler, not argparse's usage block
+        raise ConfigError(f"{self.prog}: {message}")
+
+
+def positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise ValueError(text)
+    return value
+
+
+def non_negative_int(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise ValueError(text)
+    return value
+
+
+def positive_float(text: str) -> float:
+    value = float(text)
+    if not value > 0:
+        raise ValueError(text)
+    return value
+
+
+def build_parser() -> Parser:
+    p = Parser(prog="fle inspect", description="Model inspection of trained runs (the paper's Sec. 4.4).")
+    sub = p.add_subparsers(dest="what", parser_class=Parser, required=True)
+
+    h = sub.add_parser("heatmap", help="Figure 7: next positions of both agents in the didactic scene")
+    h.add_argument("run_dir")
+    h.add_argument("--samples", type=positive_int, default=1000, help="latent samples (copies of the scene)")
+    h.add_argument("--bins", type=positive_int, default=40, help="histogram bins per axis")
+
+    t = sub.add_parser("trajectories", help="Figure 6: rollouts of one fixed-seed game, differing in z_g only")
+    t.add_argument("run_dir")
+    t.add_argument("--samples", type=positive_int, default=10, help="rollouts")
+    t.add_argument("--steps", type=positive_int, default=200, help="steps per rollout")
+
+    s = sub.add_parser("tsne", help="Figure 5: t-SNE of the first steps' joint (obs, action) tuples")
+    s.add_argument("run_dirs", nargs="+", metavar="RUN_DIR")
+    s.add_argument("--steps", type=positive_int, default=20, help="first steps of each episode kept")
+    s.add_argument("--episodes", type=positive_int, default=10, help="episodes per checkpoint")
+    s.add_argument("--perplexity", type=positive_float, default=30.0,
+                   help="t-SNE perplexity (scikit-learn's default; lowered below the number of tuples)")
+    s.add_argument("--threads", type=positive_int, default=1,
+                   help="t-SNE's OpenMP threads; more pay off only on an idle multi-core machine")
+
+    for q in (h, t, s):
+        q.add_argument("--seed", type=non_negative_int, default=0,
+                       help="seed of the latent samples (and of the environment, where it has one)")
+        q.add_argument("--out", help="where to write (default: RUN_DIR/inspect)")
+    for q in (h, t):
+        q.add_argument("--checkpoint", choices=CHECKPOINTS, default="latest")
+    return p
+
+
+# -- loading a run ------------------------------------------------------------------------------
+@dataclass
+class Loaded:
+    run: RunFolder
+    cfg: Config
+    learner: torch.nn.Module
+    checkpoint: str
+    env_steps: int
+
+    @property
+    def samples_latent(self) -> bool:
+        """FLE and FLE w/o sharing draw z_g at every step; the others act deterministically."""
+        return isinstance(self.learner, FLE)
+
+
+def load_run(run_dir: str, checkpoint: str = "latest") -> Loaded:
+    """The run's config and checkpoint through the trainer's own builders. On the CPU whatever
+    device the run trained on: inspection is a few small forward passes, and the latent draws
+    then repeat exactly on any machine."""
+    run = RunFolder(run_dir)
+    if not run.path.is_dir():
+        raise RunError(f"'{run.path}' is not a folder")
+    cfg = build_config(run.read_config())
+    if cfg.torch_threads:  # as the run trained: small networks are fastest on few threads
+        torch.set_num_threads(cfg.torch_threads)
+    path = run.best if checkpoint == "best" else run.latest
+    state = load_checkpoint(path)
+    env = make_env(cfg, 1, cfg.seed)
+    learner = make_learner(cfg, env, torch.device("cpu"))
+    env.close()
+    try:
+        learner.load_full_state(state["learner"])
+        env_steps = int(state["counters"]["env_steps"])
+    except (KeyError, RuntimeError, ValueError, TypeError) as exc:
+        raise RunError(f"checkpoint '{path}' does not match this run's config ({type(exc).__name__})") from None
+    return Loaded(run, cfg, learner, checkpoint, env_steps)
+
+
+def require_waterworld(loaded: Loaded, command: str, agents: int | None = None) -> None:
+    cfg = loaded.cfg
+    if cfg.env != "waterworld":
+        raise RunError(f"inspect {command}: '{loaded.run.path}' is a {cfg.env} run; {command} needs a waterworld run")
+    if agents is not None and cfg.agents != agents:
+        raise RunError(f"inspect {command}: the didactic scene has {agents} agents, "
+                       f"'{loaded.run.path}' is a {cfg.agents}-agent run")
+
+
+def out_dir(args, run_dir: str) -> Path:
+    out = Path(args.out) if args.out else Path(run_dir) / "inspect"
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise RunError(f"--out: cannot create '{out}' ({exc.strerror})") from None
+    return out
+
+
+def positions(env) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Food, poison and pursuer positions of a WaterworldVec, each ``[n_envs, count, 2]``: its
+    ``state`` rows 0-1 are x, y of the discs ordered food, poison, pursuers (its docstring)."""
+    x = env.state[0:2].transpose(2, 1, 0)
+    f, p = env.n_food, env.n_poison
+    return x[:, :f].copy(), x[:, f:f + p].copy(), x[:, f + p:].copy()
+
+
+def pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+# -- heatmap: Figure 7 --------------------------------------------------------------------------
+def didactic_env(cfg: Config, n_envs: int):
+    """The didactic scene (paper Fig. 7a; ``docs/waterworld.md``) under the run's own Waterworld
+    settings: a run trained on random layouts is asked about it as well as one trained on it. The
+    scene, not the seed, fixes the layout."""
+    scene = {**cfg.env_settings, "scene": "didactic", "n_evaders": 2, "n_poison": 0}
+    return make_env(dataclasses.replace(cfg, env_settings=scene), n_envs, seed=0)
+
+
+def heading_shares(move: np.ndarray) -> dict[str, float]:
+    """``move`` ``[samples, 2 agents, 2]``. The two targets are mirror images about the vertical
+    line through the agents' midpoint, target 1 on the left; an agent heads for target 1 when the
+    x-component of its move is negative, for target 2 otherwise."""
+    left = move[:, :, 0] < 0.0
+    a1, a2 = left[:, 0], left[:, 1]
+    shares = {"both_target_1": float(np.mean(a1 & a2)), "both_target_2": float(np.mean(~a1 & ~a2)),
+              "split_agent1_t1_agent2_t2": float(np.mean(a1 & ~a2)),
+              "split_agent1_t2_agent2_t1": float(np.mean(~a1 & a2))}
+    shares["same_target"] = shares["both_target_1"] + shares["both_target_2"]
+    shares["split"] = 1.0 - shares["same_target"]
+    return shares
+
+
+def cmd_heatmap(args) -> int:
+    loaded = load_run(args.run_dir, args.checkpoint)
+    require_waterworld(loaded, "heatmap", agents=2)
+    env = didactic_env(loaded.cfg, args.samples)
+    obs = env.reset()  # the same observation in every copy
+    food, _, start = positions(env)
+    torch.manual_seed(args.seed)
+    actions = loaded.learner.act(obs, mode="eval_sample")  # one fresh z_g per copy (FLE)
+    env.step(actions)  # the env's own step rule: v += action_scale * a, x += v, walls
+    _, _, nxt = positions(env)
+    move = nxt - start
+    shares = heading_shares(move)
+    distinct = len(np.unique(np.round(actions.reshape(args.samples, -1), 6), axis=0))
+    result = {
+        "run": str(loaded.run.path), "algo": loaded.cfg.algo, "checkpoint": loaded.checkpoint,
+        "env_steps": loaded.env_steps, "samples": args.samples, "seed": args.seed,
+        "latent": "z_g sampled per copy" if loaded.samples_latent else "none (deterministic policy)",
+        "rule": "an agent heads for target 1 (left) when the x-component of its move is negative, "
+                "for target 2 (right) otherwise",
+        "shares": shares, "distinct_actions": distinct,
+        "action_scale": env.settings.action_scale,
+        "pursuers": start[0].tolist(), "targets": food[0].tolist(),
+        "actions": actions.tolist(), "next_positions": nxt.tolist(),
+    }
+    out = out_dir(args, args.run_dir)
+    (out / "heatmap.json").write_text(json.dumps(result) + "\n", encoding="utf-8")
+    plot_heatmap(out / "heatmap.png", loaded, start[0], food[0], nxt, env.settings.action_scale, args.bins, shares)
+    env.close()
+    print(f"{loaded.cfg.algo} at {loaded.env_steps} env steps, {args.samples} samples, {distinct} distinct: "
+          f"both to target 1 {shares['both_target_1']:.1%}, both to target 2 {shares['both_target_2']:.1%}, "
+          f"split {shares['split']:.1%}")
+    print(f"wrote {out / 'heatmap.png'} and heatmap.json")
+    return 0
+
+
+def plot_heatmap(path: Path, loaded: Loaded, start, food, nxt, scale: float, bins: int, shares: dict) -> None:
+    """One panel per agent (left agent 1, right agent 2), each the square the agent can reach in
+    one step from rest (x +- action_scale per axis), with arrows toward the two targets, which lie
+    far outside it (0.4 away against a reach of ~0.01)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 4.4))
+    for i, ax in enumerate(axes):
+        lo, hi = start[i] - scale, start[i] + scale
+        counts, xe, ye = np.histogram2d(nxt[:, i, 0], nxt[:, i, 1], bins=bins, range=[[lo[0], hi[0]], [lo[1], hi[1]]])
+        # empty bins stay white so that the cliques of a multi-modal policy stand out
+        mesh = ax.pcolormesh(xe, ye, np.ma.masked_equal(counts.T, 0), cmap="turbo", shading="flat")
+        fig.colorbar(mesh, ax=ax, label="samples per bin")
+        ax.plot(*start[i], "k+", ms=10, label=f"agent {i + 1} now")
+        for k, target in enumerate(food):
+            direction = (target - start[i]) / np.linalg.norm(target - start[i])
+            ax.annotate("", xy=start[i] + 0.9 * scale * direction, xytext=start[i],
+                        arrowprops={"arrowstyle": "->", "color": "green", "lw": 1.5})
+            ax.text(*(start[i] + 0.95 * scale * direction), f"target {k + 1}\n({target[0]:.2f}, {target[1]:.2f})",
+                    color="green", fontsize=8, ha="center", va="bottom")
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_aspect("equal")
+        ax.set_title(f"agent {i + 1}: position at t+1")
+        ax.set_xlabel("x")
+        ax.set_ylabel("y")
+        ax.legend(loc="lower right", fontsize=8)
+    fig.suptitle(f"{loaded.cfg.algo} ({loaded.env_steps} env steps), {len(nxt)} latent samples: same target "
+                 f"{shares['same_target']:.0%} (1: {shares['both_target_1']:.0%}, 2: {shares['both_target_2']:.0%}), "
+                 f"split {shares['split']:.0%}", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+# -- trajectories: Figure 6 ---------------------------------------------------------------------
+def cmd_trajectories(args) -> int:
+    loaded = load_run(args.run_dir, args.checkpoint)
+    require_waterworld(loaded, "trajectories")
+    n = args.samples
+    # every copy gets the same seed, so the copies are one game: they differ only in z_g
+    env = make_env(loaded.cfg, n, [args.seed] * n)
+    max_steps = env.settings.max_steps
+    if args.steps >= max_steps:
+        raise ConfigError(f"--steps: got {args.steps}, must be below the run's episode length "
+                          f"env.max_steps = {max_steps} (the game resets there)")
+    obs = env.reset(seed=[args.seed] * n)
+    torch.manual_seed(args.seed)
+    food, poison, agents = ([p] for p in positions(env))
+    rewards, captures = [], []
+    for _ in range(args.steps):
+        before = env.captures.copy()
+        res = env.step(loaded.learner.act(obs, mode="eval_sample"))
+        obs = res.obs  # no episode ends before max_steps, checked above
+        for trace, now in zip((food, poison, agents), positions(env)):
+            trace.append(now)
+        rewards.append(res.reward)
+        captures.append(env.captures - before)
+    env.close()
+    data = {"agents": np.stack(agents, 1), "food": np.stack(food, 1), "poison": np.stack(poison, 1),
+            "rewards": np.stack(rewards, 1), "captures": np.stack(captures, 1)}  # [sample, step(+1), ...]
+    distinct = len(np.unique(np.round(data["agents"].reshape(n, -1), 6), axis=0))
+    out = out_dir(args, args.run_dir)
+    np.savez(out / "trajectories.npz", **data, seed=args.seed, algo=loaded.cfg.algo, env_steps=loaded.env_steps)
+    plot_trajectories(out / "trajectories.png", loaded, data, args.seed, distinct, env.settings.radius)
+    total = data["captures"].sum(1)
+    print(f"{loaded.cfg.algo} at {loaded.env_steps} env steps: {n} rollouts of {args.steps} steps from env seed "
+          f"{args.seed}, {distinct} distinct; captures per rollout {total.mean():.2f} (min {total.min()}, "
+          f"max {total.max()})")
+    print(f"wrote {out / 'trajectories.png'} and trajectories.npz")
+    return 0
+
+
+def broken_at_jumps(path: np.ndarray, radius: float) -> np.ndarray:
+    """``path`` ``[steps, 2]`` with NaN rows inserted where a disc respawned (moved farther than a
+    disc's diameter in one step), so that the plot draws no line across the square."""
+    jumps = np.flatnonzero(np.linalg.norm(np.diff(path, axis=0), axis=1) > 2 * radius) + 1
+    return np.insert(path, jumps, np.nan, axis=0)
+
+
+def plot_trajectories(path: Path, loaded: Loaded, data: dict, seed: int, distinct: int, radius: float) -> None:
+    """Agent paths, one colour per rollout and one marker per agent (the first three agents);
+    food and poison paths of the first rollout (later rollouts differ from it after a capture
+    respawns a food); a star where a rollout caught a food."""
+    from matplotlib.lines import Line2D
+
+    plt = pyplot()
+    agents = data["agents"]
+    n, steps = agents.shape[0], agents.shape[1] - 1
+    shown = min(agents.shape[2], len(AGENT_MARKERS))
+    colours = plt.get_cmap("tab10" if n <= 10 else "viridis")(np.linspace(0, 1, n) if n > 10 else np.arange(n))
+    fig, ax = plt.subplots(figsize=(6.4, 6.4))
+    for kind, colour in (("food", "green"), ("poison", "red")):
+        for j in range(data[kind].shape[2]):
+            p = broken_at_jumps(data[kind][0, :, j], radius)
+            ax.plot(p[:, 0], p[:, 1], color=colour, lw=0.8, ls="--", alpha=0.6)
+            ax.add_patch(plt.Circle(data[kind][0, 0, j], radius, color=colour, alpha=0.35))
+    every = max(1, steps // 8)
+    for b in range(n):
+        for i in range(shown):
+            ax.plot(agents[b, :, i, 0], agents[b, :, i, 1], color=colours[b], lw=1.0, alpha=0.8,
+                    marker=AGENT_MARKERS[i], markevery=every, ms=4)
+        for t in np.flatnonzero(data["captures"][b]):
+            ax.plot(*agents[b, t + 1, :shown].mean(0), "*", color=colours[b], ms=12, mec="k", mew=0.5)
+    handles = [Line2D([], [], color="k", marker=AGENT_MARKERS[i], lw=1, ms=5, label=f"agent {i + 1}")
+               for i in range(shown)]
+    handles += [Line2D([], [], color="green", ls="--", label="food (rollout 1)"),
+                Line2D([], [], color="red", ls="--", label="poison (rollout 1)"),
+                Line2D([], [], color="grey", marker="*", ls="", ms=10, label="capture")]
+    ax.legend(handles=handles, loc="upper right", fontsize=8)
+    ax.set_xlim(0, 1)
+    ax.set_ylim(0, 1)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    ax.set_title(f"{loaded.cfg.algo} ({loaded.env_steps} env steps): {n} rollouts, env seed {seed}, "
+                 f"{steps} steps\n{distinct} distinct (one colour per rollout)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+# -- t-SNE: Figure 5 ----------------------------------------------------------------------------
+def first_steps(loaded: Loaded, episodes: int, steps: int, seed: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """``[rows, N * (obs_dim + act_dim)]`` joint (o_1..o_N, a_1..a_N) tuples of the first ``steps``
+    steps of ``episodes`` episodes (one per env copy), and (episode, step) of each row. An episode
+    that ends sooner gives fewer rows (Multi-Walker's often end near step 25 when the package
+    falls, the reason the paper looks at the first 20)."""
+    env = make_env(loaded.cfg, episodes, seed)
+    obs = env.reset(seed=seed)
+    torch.manual_seed(seed)
+    alive = np.ones(episodes, bool)
+    rows, index = [], []
+    for t in range(steps):
+        act = loaded.learner.act(obs, mode="eval_sample")
+        joint = np.concatenate([obs.reshape(episodes, -1), act.reshape(episodes, -1)], 1)
+        rows.append(joint[alive])
+        index += [(int(e), t) for e in np.flatnonzero(alive)]
+        res = env.step(act)
+        alive &= ~(res.terminated | res.truncated)  # later rows would belong to the next episode
+        obs = res.obs
+        if not alive.any():
+            break
+    env.close()
+    return np.concatenate(rows), index
+
+
+def cmd_tsne(args) -> int:
+    try:
+        from sklearn.manifold import TSNE
+        from threadpoolctl import threadpool_limits  # a dependency of scikit-learn
+    except ImportError:
+        raise ConfigError("scikit-learn is not installed: pip install 'fle[inspect]'") from None
+    checkpoints: list[Loaded] = []
+    for run_dir in args.run_dirs:
+        latest = load_run(run_dir, "latest")
+        checkpoints.append(latest)
+        if RunFolder(run_dir).best.exists():
+            best = load_run(run_dir, "best")
+            if best.env_steps != latest.env_steps:  # else best is the final model again
+                checkpoints.append(best)
+    first = checkpoints[0].cfg
+    for c in checkpoints[1:]:
+        if (c.cfg.env, c.cfg.agents, c.cfg.env_preset, c.cfg.env_settings) != \
+                (first.env, first.agents, first.env_preset, first.env_settings):
+            raise RunError(f"inspect tsne: '{c.run.path}' is another game than '{checkpoints[0].run.path}' "
+                           "(env, agents, env_preset or env settings differ): one embedding needs one game")
+    features, meta = [], []
+    for c in checkpoints:
+        x, index = first_steps(c, args.episodes, args.steps, args.seed)
+        features.append(x)
+        meta += [(c, e, t) for e, t in index]
+    x = np.concatenate(features)
+    # Observations mix distances, speeds, flags and angles on different scales: standardise each
+    # feature so that no single one decides the neighbourhoods (constant ones are left at 0).
+    std = x.std(0)
+    x = (x - x.mean(0)) / np.where(std > 0, std, 1.0)
+    if len(x) < 2:
+        raise ConfigError("inspect tsne: fewer than 2 tuples to embed: raise --steps or --episodes")
+    perplexity = min(args.perplexity, len(x) - 1.0)  # scikit-learn needs perplexity < the number of rows
+    # OpenMP threads that busy-wait for a core made a 60-point embedding take 7 s instead of 0.3 s
+    # on a loaded 2-core machine, hence one thread unless asked
+    with threadpool_limits(args.threads):
+        xy = TSNE(n_components=2, perplexity=perplexity, init="pca", random_state=args.seed).fit_transform(x)
+    out = out_dir(args, args.run_dirs[0])
+    with open(out / "tsne.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(["run", "algo", "checkpoint", "env_steps", "episode", "step", "tsne_x", "tsne_y"])
+        for (c, e, t), (px, py) in zip(meta, xy):
+            w.writerow([str(c.run.path), c.cfg.algo, c.checkpoint, c.env_steps, e, t, f"{px:.5g}", f"{py:.5g}"])
+    plot_tsne(out / "tsne.png", checkpoints, meta, xy, args.steps, args.episodes, perplexity)
+    print(f"{len(x)} tuples from {len(checkpoints)} checkpoint(s) of {len(args.run_dirs)} run(s), "
+          f"perplexity {perplexity:g}")
+    print(f"wrote {out / 'tsne.png'} and tsne.csv")
+    return 0
+
+
+def plot_tsne(path: Path, checkpoints: list[Loaded], meta, xy: np.ndarray, steps: int, episodes: int,
+              perplexity: float) -> None:
+    """One colour per run, one marker per checkpoint of that run in order of training steps."""
+    plt = pyplot()
+    runs = list(dict.fromkeys(str(c.run.path) for c in checkpoints))
+    fig, ax = plt.subplots(figsize=(7, 6))
+    for r, run in enumerate(runs):
+        mine = sorted((c for c in checkpoints if str(c.run.path) == run), key=lambda c: c.env_steps)
+        for k, c in enumerate(mine):
+            rows = [i for i, (m, _, _) in enumerate(meta) if m is c]
+            ax.scatter(xy[rows, 0], xy[rows, 1], s=14, color=f"C{r % 10}",
+                       marker=CHECKPOINT_MARKERS[k % len(CHECKPOINT_MARKERS)], alpha=0.7,
+                       label=f"{c.cfg.algo} ({Path(run).name}), {c.checkpoint} @ {c.env_steps} steps")
+    ax.legend(fontsize=8)
+    ax.set_xlabel("t-SNE 1")
+    ax.set_ylabel("t-SNE 2")
+    ax.set_title(f"{checkpoints[0].cfg.env}, N = {checkpoints[0].cfg.agents}: joint (o, a) of the first {steps} "
+                 f"steps, {episodes} episodes per checkpoint\n(t-SNE, perplexity {perplexity:g})", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    return {"heatmap": cmd_heatmap, "trajectories": cmd_trajectories, "tsne": cmd_tsne}[args.what](args)

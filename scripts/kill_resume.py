@@ -49,8 +49,11 @@ def main() -> int:
             killed_at = []
             cmd = [*base, "--out", str(run)]
             for k in range(args.kills):
+                ckpt = run / "checkpoints" / "latest.pt"
+                before = ckpt.stat().st_mtime_ns if ckpt.exists() else None
                 proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-                while not (run / "checkpoints" / "latest.pt").exists() and proc.poll() is None:
+                # Kill only once this process has made progress: a new checkpoint was written.
+                while proc.poll() is None and (not ckpt.exists() or ckpt.stat().st_mtime_ns == before):
                     time.sleep(0.01)
                 time.sleep(rng.uniform(0.0, 2.0))
                 proc.send_signal(signal.SIGKILL)

@@ -196,6 +196,17 @@ def heading_shares(move: np.ndarray) -> dict[str, float]:
     return shares
 
 
+def cos_to_chosen_target(move: np.ndarray, start: np.ndarray, food: np.ndarray) -> list[float]:
+    """Per agent, the mean cosine between its move and the direction of the target the x-sign
+    rule assigns it: near 1 when it really heads there, below 0 when it moves away from it (which
+    the sign rule alone would still count as a choice of that target)."""
+    chosen = np.where(move[:, :, :1] < 0.0, food[0], food[1])  # [samples, agent, 2]
+    to_target = chosen - start[None]
+    cos = np.einsum("sic,sic->si", move, to_target) / (
+        np.linalg.norm(move, axis=-1) * np.linalg.norm(to_target, axis=-1) + 1e-12)
+    return cos.mean(0).tolist()
+
+
 def cmd_heatmap(args) -> int:
     loaded = load_run(args.run_dir, args.checkpoint)
     require_waterworld(loaded, "heatmap", agents=2)
@@ -208,6 +219,7 @@ def cmd_heatmap(args) -> int:
     _, _, nxt = positions(env)
     move = nxt - start
     shares = heading_shares(move)
+    cos = cos_to_chosen_target(move, start[0], food[0])
     distinct = len(np.unique(np.round(actions.reshape(args.samples, -1), 6), axis=0))
     result = {
         "run": str(loaded.run.path), "algo": loaded.cfg.algo, "checkpoint": loaded.checkpoint,
@@ -215,7 +227,7 @@ def cmd_heatmap(args) -> int:
         "latent": "z_g sampled per copy" if loaded.samples_latent else "none (deterministic policy)",
         "rule": "an agent heads for target 1 (left) when the x-component of its move is negative, "
                 "for target 2 (right) otherwise",
-        "shares": shares, "distinct_actions": distinct,
+        "shares": shares, "cos_to_chosen_target": cos, "distinct_actions": distinct,
         "action_scale": env.settings.action_scale,
         "pursuers": start[0].tolist(), "targets": food[0].tolist(),
         "actions": actions.tolist(), "next_positions": nxt.tolist(),
@@ -226,7 +238,7 @@ def cmd_heatmap(args) -> int:
     env.close()
     print(f"{loaded.cfg.algo} at {loaded.env_steps} env steps, {args.samples} samples, {distinct} distinct: "
           f"both to target 1 {shares['both_target_1']:.1%}, both to target 2 {shares['both_target_2']:.1%}, "
-          f"split {shares['split']:.1%}")
+          f"split {shares['split']:.1%}; mean cosine of each move to its target {cos[0]:.2f}, {cos[1]:.2f}")
     print(f"wrote {out / 'heatmap.png'} and heatmap.json")
     return 0
 

@@ -433,7 +433,9 @@ def start_ray(ray, address: str | None, workers: int | None) -> None:
         if address:
             ray.init(address=address, **quiet)
         else:
-            ray.init(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, **quiet)
+            # 'local' always starts a private instance, never joining a `ray start` cluster
+            # found on this machine, so that --workers is what bounds the local CPU use.
+            ray.init(address="local", num_cpus=workers or os.cpu_count() or 1, include_dashboard=False, **quiet)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         where = address or "a local Ray instance"
         raise ConfigError(f"--ray-address: cannot start or reach {where}: {str(exc).splitlines()[0]}") from None

@@ -44,8 +44,8 @@ def test_critic_step_leaves_actor_and_commander(algo):
     cmd = snapshot(learner.commander) if hasattr(learner, "commander") else None
     with torch.no_grad():
         next_act, _ = learner.policy(b.next_obs, target=True)
-        q_next = learner.critic_target(learner.critic_input(b.next_obs, next_act)).squeeze(-1)
-    q = learner.critic(learner.critic_input(b.obs, b.act)).squeeze(-1)
+        q_next = learner.q(learner.critic_target, b.next_obs, next_act)
+    q = learner.q(learner.critic, b.obs, b.act)
     from fle.losses import critic_loss
 
     critic_loss(q, q_next, b.rew, b.done, 0.95).loss.backward()
@@ -86,7 +86,7 @@ def test_actor_loss_reaches_commander_with_eq9_gradient():
         else:  # the same sample without the 1/N gradient scaling
             z, mu, lv = learner.sample_z(b.obs, target=False)
             act, ex = learner.actor(b.obs, z), {"mu": mu, "log_var": lv}
-        q_pi = learner.critic(learner.critic_input_own(b.obs, b.act, act)).squeeze(-1)
+        q_pi = learner.q_own(b.obs, b.act, act)
         return q_pi, ex
 
     q_pi, ex = forward(scale=True)
@@ -107,13 +107,38 @@ def test_actor_loss_reaches_commander_with_eq9_gradient():
 def test_actor_i_gradient_flows_through_its_own_action_only():
     learner = make("maddpg")
     b = batch()
-    obs = b.obs.clone().requires_grad_(True)
-    act = learner.actor(obs)
-    q_pi = learner.critic(learner.critic_input_own(obs, b.act, act)).squeeze(-1)
-    # Q_0's gradient must not reach agent 1's actor: d Q_0 / d o_1 through a_1 is zero, while
-    # o_1 still enters Q_0 as part of s; compare against a_1 detached.
-    g_full = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.weights[0], retain_graph=True)[0]
-    assert g_full[1].abs().sum() == 0 and g_full[0].abs().sum() > 0
+    q_pi = learner.q_own(b.obs, b.act, learner.actor(b.obs))
+    # Q_0 sees agent 1's stored action, so its gradient reaches actor 0 and never actor 1.
+    g = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.weights[0])[0]
+    assert g[1].abs().sum() == 0 and g[0].abs().sum() > 0
+
+
+def reference_q(critic, x):
+    """Critic i on its own [B, in] input, written as a plain MLP from the same weights."""
+    outs = []
+    for i in range(x.shape[1]):
+        h = x[:, i] @ critic.w1[:, i] + critic.b1[i, 0]
+        for w, bias in zip(critic.rest.weights, critic.rest.biases):
+            h = torch.relu(h) @ w[i] + bias[i, 0]
+        outs.append(h)
+    return torch.stack(outs, 1).squeeze(-1)
+
+
+def test_centralised_critic_equals_explicit_substituted_inputs():
+    learner = make("maddpg")
+    b = batch()
+    new_act = torch.rand(B, N, ACT) * 2 - 1
+    s = b.obs.reshape(B, -1)
+    # critic i on (s, a_1..a_N) with a_i recomputed and the others from the batch, built by hand
+    rows = []
+    for i in range(N):
+        acts = b.act.clone()
+        acts[:, i] = new_act[:, i]
+        rows.append(torch.cat([s, acts.reshape(B, -1)], -1))
+    x_own = torch.stack(rows, 1)
+    assert torch.allclose(learner.q_own(b.obs, b.act, new_act), reference_q(learner.critic, x_own), atol=1e-5)
+    x = torch.cat([s, b.act.reshape(B, -1)], -1).unsqueeze(1).expand(-1, N, -1)
+    assert torch.allclose(learner.q(learner.critic, b.obs, b.act), reference_q(learner.critic, x), atol=1e-5)
 
 
 @pytest.mark.parametrize("algo,shared", [("fle", True), ("fle_indep", False)])

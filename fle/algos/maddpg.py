@@ -17,7 +17,7 @@ from torch import nn
 
 from fle.config import Config
 from fle.losses import actor_loss, critic_loss
-from fle.nets import GroupedMLP, soft_update
+from fle.nets import GroupedMLP, JointInputMLP, soft_update
 
 
 class RunningStd:
@@ -82,15 +82,19 @@ class MADDPG(nn.Module):
         self.device = device
         groups = 1 if self.share_actor else n_agents
         self.actor = self.build_actor(groups)
-        critic_in = obs_dim + act_dim if self.local_critic else n_agents * (obs_dim + act_dim)
-        self.critic = make_mlp(cfg, 1 if self.local_critic else n_agents, critic_in, cfg.critic_hidden, 1)
+        if self.local_critic:
+            self.critic = make_mlp(cfg, 1, obs_dim + act_dim, cfg.critic_hidden, 1)
+        else:  # input (s, a_1..a_N): the observations, then the actions
+            self.critic = JointInputMLP(n_agents, n_agents * (obs_dim + act_dim), cfg.critic_hidden, 1,
+                                        own_offset=n_agents * obs_dim, act_dim=act_dim, init=cfg.init,
+                                        init_gain=cfg.init_gain, activation=cfg.activation)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         self.to(device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, fused=True)
         self.actor_opt = torch.optim.Adam(self.actor_param_groups(), fused=True)
         self.reward_std = RunningStd()
-        self.eye = torch.eye(n_agents, dtype=torch.bool, device=device)
+        self.eye = torch.eye(n_agents, device=device)
 
     # -- hooks --------------------------------------------------------------------------------
     def build_actor(self, groups: int) -> nn.Module:
@@ -103,7 +107,7 @@ class MADDPG(nn.Module):
     def actor_input(self, obs: torch.Tensor) -> torch.Tensor:
         if not self.share_actor:
             return obs
-        ids = self.eye.to(obs.dtype).expand(obs.shape[0], -1, -1)
+        ids = self.eye.to(obs.dtype).expand(obs.shape[0], -1, -1)  # one-hot agent index
         return torch.cat([obs, ids], -1)
 
     def policy(self, obs: torch.Tensor, mode: str = "train", target: bool = False):
@@ -119,26 +123,22 @@ class MADDPG(nn.Module):
     def extra_soft_update(self) -> None:
         pass
 
-    # -- critic input: s and the joint action, one row per agent's critic --------------------
-    def critic_input(self, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
-        """``[B, N, in]``: for agent i, (s, a_1..a_N) (centralised) or (o_i, a_i) (local)."""
+    # -- critics: Q_i(s, a_1..a_N) (centralised) or Q_i(o_i, a_i) (local) --------------------
+    def q(self, critic, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """``[B, N]``: every agent's critic at the joint action ``act``."""
         if self.local_critic:
-            return torch.cat([obs, act], -1)
+            return critic(torch.cat([obs, act], -1)).squeeze(-1)
         b = obs.shape[0]
-        joint = torch.cat([obs.reshape(b, -1), act.reshape(b, -1)], -1)
-        return joint.unsqueeze(1).expand(-1, self.n_agents, -1)
+        return critic(torch.cat([obs.reshape(b, -1), act.reshape(b, -1)], -1)).squeeze(-1)
 
-    def critic_input_own(self, obs, batch_act, new_act) -> torch.Tensor:
-        """As :meth:`critic_input`, with only agent i's action recomputed in Q_i (MADDPG's
-        Eq. 3): the others' actions come from the batch, so Q_i's gradient reaches the policy
-        through a_i alone."""
+    def q_own(self, obs, batch_act, new_act) -> torch.Tensor:
+        """``[B, N]``: Q_i with only agent i's action recomputed (MADDPG's Eq. 3): the others'
+        actions come from the batch, so Q_i's gradient reaches the policy through a_i alone."""
         if self.local_critic:
-            return torch.cat([obs, new_act], -1)
-        b, n = obs.shape[:2]
-        # acts[:, i, j] = new_act[:, j] if i == j else batch_act[:, j]
-        acts = torch.where(self.eye[None, :, :, None], new_act[:, None], batch_act[:, None])
-        s = obs.reshape(b, 1, -1).expand(-1, n, -1)
-        return torch.cat([s, acts.reshape(b, n, -1)], -1)
+            return self.critic(torch.cat([obs, new_act], -1)).squeeze(-1)
+        b = obs.shape[0]
+        joint = torch.cat([obs.reshape(b, -1), batch_act.reshape(b, -1)], -1)
+        return self.critic(joint, own_delta=new_act - batch_act).squeeze(-1)
 
     # -- acting -------------------------------------------------------------------------------
     @torch.no_grad()
@@ -155,8 +155,8 @@ class MADDPG(nn.Module):
         # Critic, Eq. 7. The target is computed without gradient from the target networks.
         with torch.no_grad():
             next_act, _ = self.policy(batch.next_obs, mode="train", target=True)
-            q_next = self.critic_target(self.critic_input(batch.next_obs, next_act)).squeeze(-1)
-        q = self.critic(self.critic_input(batch.obs, batch.act)).squeeze(-1)
+            q_next = self.q(self.critic_target, batch.next_obs, next_act)
+        q = self.q(self.critic, batch.obs, batch.act)
         c = critic_loss(q, q_next, reward, batch.done, cfg.gamma)
         self.critic_opt.zero_grad(set_to_none=True)
         c.loss.backward()
@@ -167,7 +167,7 @@ class MADDPG(nn.Module):
         # frozen so that this backward pass computes no critic weight gradients.
         self.critic.requires_grad_(False)
         new_act, extras = self.policy(batch.obs, mode="train")
-        q_pi = self.critic(self.critic_input_own(batch.obs, batch.act, new_act)).squeeze(-1)
+        q_pi = self.q_own(batch.obs, batch.act, new_act)
         a = actor_loss(q_pi)
         extra_loss, extra_logs = self.extra_actor_loss({**extras, "q_pi": q_pi})
         self.actor_opt.zero_grad(set_to_none=True)

@@ -190,8 +190,9 @@ def _run(s: dict) -> dict:
     exp.create_json = False
     exp.checkpoint_interval = 0
     exp.checkpoint_at_end = False
-    # BenchMARL always writes a run folder (config.pickle); keep it out of the caller's tree.
-    save_dir = tempfile.mkdtemp(prefix="benchmarl-bench-")
+    # BenchMARL always writes a run folder (config.pkl). It goes under the working directory,
+    # which the parent makes a temporary one, so it is removed even if this process is killed.
+    save_dir = tempfile.mkdtemp(prefix="benchmarl-run-", dir=os.getcwd())
     exp.save_folder = save_dir
 
     algo = MaddpgConfig.get_from_yaml()

@@ -210,7 +210,9 @@ def ensure_benchmarl_venv(venv_dir: Path | str | None = None, quiet: bool = True
             r = subprocess.run([sys.executable, "-m", "venv", str(venv_dir)], stdout=log,
                                stderr=subprocess.STDOUT, env=_isolated_env())
             if r.returncode != 0:
-                raise BenchmarlError(f"python -m venv {venv_dir} failed (exit {r.returncode}); see {log_path}")
+                raise BenchmarlError(
+                    f"python -m venv {venv_dir} failed (exit {r.returncode}); see {log_path}"
+                )
         if not quiet:
             print(f"installing {' '.join(BENCHMARL_REQUIREMENTS)} (log: {log_path}) ...", file=sys.stderr)
         r = subprocess.run(

@@ -171,7 +171,8 @@ def plain_loop_rounds_per_s(
     if not seconds > 0:
         raise ValueError(f"seconds: expected a positive number, got {seconds!r}")
     with _torch_threads(threads):
-        model = _PlainMaddpg(n_agents, obs_dim, act_dim, tuple(actor_hidden), tuple(critic_hidden), batch_size)
+        model = _PlainMaddpg(n_agents, obs_dim, act_dim, tuple(actor_hidden), tuple(critic_hidden),
+                             batch_size)
         warm_until = time.perf_counter() + 0.1 * seconds
         done = 0
         while done < 3 or time.perf_counter() < warm_until:
@@ -227,7 +228,9 @@ def count_update_flops(
       whole concatenated input's gradient is one matmul), then through the actor with weight
       grads ``A`` and input grads ``A - A1`` (its input, the observation, is data).
 
-    Total: ``n_agents * (n*A + 7*C - C1 + 3*A - A1)``.
+    Total: ``n_agents * (n*A + 7*C - C1 + 3*A - A1)``. This equals what
+    ``torch.utils.flop_counter.FlopCounterMode`` counts for one round of the loop (checked at
+    the cpu and paper sizes).
     """
     _check_sizes(n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_size)
     actor = _layer_flops(_actor_sizes(obs_dim, act_dim, actor_hidden), batch_size)

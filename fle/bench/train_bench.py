@@ -6,7 +6,8 @@
 3. against the hardware: matmul FLOP per second of a whole update step at the paper's sizes
    over this machine's measured matmul peak;
 4. memory: replay bytes per stored transition over one copy of (obs, action, reward, done);
-5. scaling: seconds per training step (one env step and one update) for N = 2, 5, 10, 20.
+5. scaling: seconds per training step (one env step and one update) for N = 2, 5, 10, 20;
+6. collection: Multi-Walker frames per second in this process and in worker processes.
 """
 
 from __future__ import annotations
@@ -204,6 +205,25 @@ def step_time_by_n(seconds: float) -> dict:
     return out
 
 
+def collection_rates(seconds: float) -> dict:
+    """Multi-Walker (2 walkers, 8 copies) stepped with random actions in this process and in
+    worker processes: what ``env_workers`` buys on this machine."""
+    cfg = build_config({"env": "multiwalker", "agents": 2, "env_preset": "default"})
+    out = {}
+    for workers in (0, 1, 2):
+        env = make_env(cfg, 8, 0, workers)
+        rng = np.random.default_rng(0)
+        env.reset(seed=0)
+        t, frames = time.perf_counter(), 0
+        while time.perf_counter() - t < seconds:
+            env.step(rng.uniform(-1, 1, (8, 2, env.act_dim)).astype(np.float32))
+            frames += 8
+        out[workers] = frames / (time.perf_counter() - t)
+        env.close()
+        print(f"[6] Multi-Walker x8, env_workers={workers}: {out[workers]:.0f} frames/s")
+    return out
+
+
 def machine() -> dict:
     return {"platform": platform.platform(), "processor": platform.processor(), "cpu_count": os.cpu_count(),
             "python": platform.python_version(), "torch": torch.__version__, "torch_threads": torch.get_num_threads(),
@@ -237,6 +257,7 @@ def main(argv: list[str]) -> int:
     result["replay"] = mem
     result["replay_bytes_ratio"] = mem["ratio"]
     result["step_time_by_n"] = step_time_by_n(args.seconds)
+    result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
     if not args.skip_benchmarl:
         bm = vs_benchmarl(args.benchmarl_budget, args.threads)
         result["vs_benchmarl"] = bm

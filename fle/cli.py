@@ -240,30 +240,22 @@ def cmd_list(args) -> int:
     return 0
 
 
-def cmd_bench(args) -> int:
-    if args.what == "env":
-        from fle.bench.env_bench import main
+def _bench(rest: list[str]) -> int:
+    if rest and rest[0] == "env":
+        from fle.bench.env_bench import main as bench_main
+    elif rest and rest[0] == "train":
+        from fle.bench.train_bench import main as bench_main
     else:
-        from fle.bench.train_bench import main
-    return main(args.rest)
+        raise UsageError("fle bench: choose 'env' or 'train' (fle bench env --help, fle bench train --help)")
+    return bench_main(rest[1:])
 
 
-def cmd_sweep(args) -> int:
-    from fle.sweep import main as sweep_main
-
-    return sweep_main(args.rest)
-
-
-def cmd_inspect(args) -> int:
-    from fle.inspect import main as inspect_main
-
-    return inspect_main(args.rest)
-
-
-def cmd_report(args) -> int:
-    from fle.report import main as report_main
-
-    return report_main(args.rest)
+PASSTHROUGH = {
+    "bench": _bench,
+    "sweep": lambda rest: __import__("fle.sweep", fromlist=["main"]).main(rest),
+    "report": lambda rest: __import__("fle.report", fromlist=["main"]).main(rest),
+    "inspect": lambda rest: __import__("fle.inspect", fromlist=["main"]).main(rest),
+}
 
 
 def one_line(message: str) -> str:
@@ -277,9 +269,11 @@ def main(argv: list[str] | None = None) -> int:
     from fle.training import NumericalFault
 
     try:
+        argv = sys.argv[1:] if argv is None else list(argv)
+        if argv and argv[0] in PASSTHROUGH:  # these parse their own arguments, --help included
+            return PASSTHROUGH[argv[0]](argv[1:])
         args = build_parser().parse_args(argv)
-        return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list, "bench": cmd_bench,
-                "sweep": cmd_sweep, "report": cmd_report, "inspect": cmd_inspect}[args.command](args)
+        return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list}[args.command](args)
     except (UsageError, ConfigError, EnvError, RunError) as exc:
         print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)
         return EXIT_BAD_INPUT

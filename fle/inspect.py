@@ -2,12 +2,13 @@
 
     fle inspect heatmap RUN_DIR [--samples 1000] [--seed K] [--bins 40] [--checkpoint latest|best] [--out DIR]
     fle inspect trajectories RUN_DIR [--samples 10] [--steps 200] [--seed K] [--checkpoint latest|best] [--out DIR]
-    fle inspect tsne RUN_DIR [RUN_DIR ...] [--steps 20] [--episodes 10] [--seed K] [--perplexity 30] [--out DIR]
+    fle inspect tsne RUN_DIR [RUN_DIR ...] [--steps 20] [--episodes 10] [--seed K] [--perplexity 30] [--threads 1]
+                     [--out DIR]
 
 - ``heatmap`` (Figure 7): the didactic Waterworld scene in ``samples`` copies, one policy call
   with a fresh latent sample per copy, and a 2-D histogram of each agent's next position; writes
   ``heatmap.png`` and ``heatmap.json`` (the shares of samples in which both agents head for the
-  same target, and every action and next position).
+  same target, and every action and next position). ``docs/inspection.md`` has the details.
 - ``trajectories`` (Figure 6): ``samples`` rollouts of one fixed-seed Waterworld game that differ
   only in their latent samples; writes ``trajectories.png`` and ``trajectories.npz``.
 - ``tsne`` (Figure 5): the joint (o_1..o_N, a_1..a_N) tuples of the first ``steps`` steps of
@@ -70,7 +71,7 @@ def positive_float(text: str) -> float:
 
 def build_parser() -> Parser:
     p = Parser(prog="fle inspect", description="Model inspection of trained runs (the paper's Sec. 4.4).")
-    sub = p.add_subparsers(dest="what", parser_class=Parser, required=True)
+    sub = p.add_subparsers(dest="what", metavar="{heatmap,trajectories,tsne}", parser_class=Parser, required=True)
 
     h = sub.add_parser("heatmap", help="Figure 7: next positions of both agents in the didactic scene")
     h.add_argument("run_dir")
@@ -182,12 +183,25 @@ def didactic_env(cfg: Config, n_envs: int):
     return make_env(dataclasses.replace(cfg, env_settings=scene), n_envs, seed=0)
 
 
-def heading_shares(move: np.ndarray) -> dict[str, float]:
-    """``move`` ``[samples, 2 agents, 2]``. The two targets are mirror images about the vertical
-    line through the agents' midpoint, target 1 on the left; an agent heads for target 1 when the
-    x-component of its move is negative, for target 2 otherwise."""
-    left = move[:, :, 0] < 0.0
-    a1, a2 = left[:, 0], left[:, 1]
+def toward_target_1(move: np.ndarray, start: np.ndarray, food: np.ndarray) -> np.ndarray:
+    """``[samples, agent]`` bool: which of the two targets each move heads for. ``move``
+    ``[samples, agent, 2]``, ``start`` ``[agent, 2]``, ``food`` ``[2, 2]``. The line from an
+    agent to the midpoint between the targets separates them; a move on target 1's side of it
+    (by the sign of the 2-D cross product) heads for target 1. An agent left of the midpoint that
+    moves straight up thus heads for the left target, which the bare sign of the move's
+    x-component would not say."""
+    to_mid = food.mean(0) - start  # [agent, 2]
+
+    def side(v):  # > 0: v is anticlockwise of the agent-to-midpoint line
+        return np.sign(to_mid[..., 0] * v[..., 1] - to_mid[..., 1] * v[..., 0])
+
+    return side(move) == side(food[0] - start)
+
+
+def heading_shares(to_1: np.ndarray) -> dict[str, float]:
+    """Shares of samples in which both agents head for target 1, both for target 2, or they split
+    (each way round); ``to_1`` ``[samples, 2 agents]`` from :func:`toward_target_1`."""
+    a1, a2 = to_1[:, 0], to_1[:, 1]
     shares = {"both_target_1": float(np.mean(a1 & a2)), "both_target_2": float(np.mean(~a1 & ~a2)),
               "split_agent1_t1_agent2_t2": float(np.mean(a1 & ~a2)),
               "split_agent1_t2_agent2_t1": float(np.mean(~a1 & a2))}
@@ -196,11 +210,11 @@ def heading_shares(move: np.ndarray) -> dict[str, float]:
     return shares
 
 
-def cos_to_chosen_target(move: np.ndarray, start: np.ndarray, food: np.ndarray) -> list[float]:
-    """Per agent, the mean cosine between its move and the direction of the target the x-sign
-    rule assigns it: near 1 when it really heads there, below 0 when it moves away from it (which
-    the sign rule alone would still count as a choice of that target)."""
-    chosen = np.where(move[:, :, :1] < 0.0, food[0], food[1])  # [samples, agent, 2]
+def cos_to_chosen_target(move: np.ndarray, start: np.ndarray, food: np.ndarray, to_1: np.ndarray) -> list[float]:
+    """Per agent, the mean cosine between its move and the direction of the target it heads for:
+    near 1 when it moves straight there, below 0 when it moves away from it (which the side rule
+    alone would still count as a choice of that target)."""
+    chosen = np.where(to_1[..., None], food[0], food[1])  # [samples, agent, 2]
     to_target = chosen - start[None]
     cos = np.einsum("sic,sic->si", move, to_target) / (
         np.linalg.norm(move, axis=-1) * np.linalg.norm(to_target, axis=-1) + 1e-12)
@@ -218,15 +232,16 @@ def cmd_heatmap(args) -> int:
     env.step(actions)  # the env's own step rule: v += action_scale * a, x += v, walls
     _, _, nxt = positions(env)
     move = nxt - start
-    shares = heading_shares(move)
-    cos = cos_to_chosen_target(move, start[0], food[0])
+    to_1 = toward_target_1(move, start[0], food[0])
+    shares = heading_shares(to_1)
+    cos = cos_to_chosen_target(move, start[0], food[0], to_1)
     distinct = len(np.unique(np.round(actions.reshape(args.samples, -1), 6), axis=0))
     result = {
         "run": str(loaded.run.path), "algo": loaded.cfg.algo, "checkpoint": loaded.checkpoint,
         "env_steps": loaded.env_steps, "samples": args.samples, "seed": args.seed,
         "latent": "z_g sampled per copy" if loaded.samples_latent else "none (deterministic policy)",
-        "rule": "an agent heads for target 1 (left) when the x-component of its move is negative, "
-                "for target 2 (right) otherwise",
+        "rule": "an agent heads for the target on the same side of the line from it to the midpoint "
+                "between the targets as its move",
         "shares": shares, "cos_to_chosen_target": cos, "distinct_actions": distinct,
         "action_scale": env.settings.action_scale,
         "pursuers": start[0].tolist(), "targets": food[0].tolist(),
@@ -243,10 +258,12 @@ def cmd_heatmap(args) -> int:
     return 0
 
 
-def plot_heatmap(path: Path, loaded: Loaded, start, food, nxt, scale: float, bins: int, shares: dict) -> None:
+def plot_heatmap(path: Path, loaded: Loaded, start, food, nxt, scale: float, bins: int,
+                 shares: dict) -> None:
     """One panel per agent (left agent 1, right agent 2), each the square the agent can reach in
     one step from rest (x +- action_scale per axis), with arrows toward the two targets, which lie
-    far outside it (0.4 away against a reach of ~0.01)."""
+    far outside it (0.4 away against a reach of ~0.01), and the dotted line toward their midpoint
+    that separates the moves counted for target 1 from those for target 2."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 4.4))
     for i, ax in enumerate(axes):
@@ -255,7 +272,9 @@ def plot_heatmap(path: Path, loaded: Loaded, start, food, nxt, scale: float, bin
         # empty bins stay white so that the cliques of a multi-modal policy stand out
         mesh = ax.pcolormesh(xe, ye, np.ma.masked_equal(counts.T, 0), cmap="turbo", shading="flat")
         fig.colorbar(mesh, ax=ax, label="samples per bin")
-        ax.plot(*start[i], "k+", ms=10, label=f"agent {i + 1} now")
+        ax.plot(*start[i], "k+", ms=10, label="position now")
+        to_mid = (food.mean(0) - start[i]) / np.linalg.norm(food.mean(0) - start[i])
+        ax.plot(*np.stack([start[i], start[i] + 2 * scale * to_mid]).T, "k:", lw=1, label="toward the midpoint")
         for k, target in enumerate(food):
             direction = (target - start[i]) / np.linalg.norm(target - start[i])
             ax.annotate("", xy=start[i] + 0.9 * scale * direction, xytext=start[i],
@@ -268,11 +287,12 @@ def plot_heatmap(path: Path, loaded: Loaded, start, food, nxt, scale: float, bin
         ax.set_title(f"agent {i + 1}: position at t+1")
         ax.set_xlabel("x")
         ax.set_ylabel("y")
-        ax.legend(loc="lower right", fontsize=8)
+    # one legend under both panels, where it hides no sample
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="lower center", ncol=2, fontsize=8)
     fig.suptitle(f"{loaded.cfg.algo} ({loaded.env_steps} env steps), {len(nxt)} latent samples: same target "
                  f"{shares['same_target']:.0%} (1: {shares['both_target_1']:.0%}, 2: {shares['both_target_2']:.0%}), "
                  f"split {shares['split']:.0%}", fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
 
@@ -351,7 +371,7 @@ def plot_trajectories(path: Path, loaded: Loaded, data: dict, seed: int, distinc
     handles += [Line2D([], [], color="green", ls="--", label="food (rollout 1)"),
                 Line2D([], [], color="red", ls="--", label="poison (rollout 1)"),
                 Line2D([], [], color="grey", marker="*", ls="", ms=10, label="capture")]
-    ax.legend(handles=handles, loc="upper right", fontsize=8)
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=len(handles), fontsize=8)
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1)
     ax.set_aspect("equal")

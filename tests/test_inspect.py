@@ -12,7 +12,7 @@ import pytest
 
 from conftest import TINY
 from fle.cli import main
-from fle.inspect import cos_to_chosen_target, heading_shares
+from fle.inspect import cos_to_chosen_target, heading_shares, toward_target_1
 from fle.runs import RunFolder, load_checkpoint
 
 
@@ -44,23 +44,32 @@ def bad_input(capsys, argv, message):
 
 # -- heatmap ------------------------------------------------------------------------------------
 def test_heading_shares_by_hand():
-    # x-components of (agent 1, agent 2): both left, both left, both right, apart, crossed
-    dx = np.array([[-1, -2], [-0.1, -0.3], [1, 2], [-1, 1], [1, -1]], np.float32)
-    move = np.stack([dx, np.ones_like(dx)], -1)
-    s = heading_shares(move)
+    # toward target 1 for (agent 1, agent 2): both, both, neither, apart, crossed
+    to_1 = np.array([[True, True], [True, True], [False, False], [True, False], [False, True]])
+    s = heading_shares(to_1)
     assert s["both_target_1"] == pytest.approx(0.4) and s["both_target_2"] == pytest.approx(0.2)
     assert s["split_agent1_t1_agent2_t2"] == pytest.approx(0.2)
     assert s["split_agent1_t2_agent2_t1"] == pytest.approx(0.2)
     assert s["same_target"] == pytest.approx(0.6) and s["split"] == pytest.approx(0.4)
 
 
+def test_toward_target_by_the_line_to_the_midpoint():
+    start = np.array([[0.4, 0.3], [0.6, 0.3]])
+    food = np.array([[0.3, 0.7], [0.7, 0.7]])  # midpoint (0.5, 0.7)
+    # agent 1 straight up: left of its line to the midpoint, (0.1, 0.4), so target 1 although
+    # it does not move left; (0.3, 1) is right of that line (0.3 > 0.1 / 0.4): target 2.
+    # Agent 2 straight up: right of its line (-0.1, 0.4): target 2; (-0.3, 1) is left: target 1.
+    move = np.array([[[0.0, 0.01], [0.0, 0.01]], [[0.003, 0.01], [-0.003, 0.01]]])
+    assert toward_target_1(move, start, food).tolist() == [[True, False], [False, True]]
+
+
 def test_cos_to_chosen_target_by_hand():
     start = np.array([[0.4, 0.3], [0.6, 0.3]])
     food = np.array([[0.3, 0.7], [0.9, 0.7]])
-    # agent 1 straight at target 1, (-0.1, 0.4) away; agent 2 leftward (so target 1, (-0.3, 0.4)
-    # away) but downward: cos = (0.0009 - 0.0016) / (0.005 * 0.5) = -0.28
+    # agent 1 straight at target 1, (-0.1, 0.4) away; agent 2 counted for target 1, (-0.3, 0.4)
+    # away, but moving down: cos = (0.0009 - 0.0016) / (0.005 * 0.5) = -0.28
     move = np.array([[[-0.0025, 0.01], [-0.003, -0.004]]])
-    a1, a2 = cos_to_chosen_target(move, start, food)
+    a1, a2 = cos_to_chosen_target(move, start, food, np.array([[True, True]]))
     assert a1 == pytest.approx(1.0) and a2 == pytest.approx(-0.28)
 
 
@@ -70,7 +79,8 @@ def test_heatmap_writes_every_sample(runs, tmp_path, algo):
     assert main(["inspect", "heatmap", str(runs[algo]), "--samples", "300", "--seed", "3", "--out", str(out)]) == 0
     assert (out / "heatmap.png").stat().st_size > 0
     h = json.loads((out / "heatmap.json").read_text())
-    assert h["samples"] == 300 and np.shape(h["actions"]) == (300, 2, 2) and np.shape(h["next_positions"]) == (300, 2, 2)
+    assert h["samples"] == 300
+    assert np.shape(h["actions"]) == (300, 2, 2) and np.shape(h["next_positions"]) == (300, 2, 2)
     shares = h["shares"]
     parts = ("both_target_1", "both_target_2", "split_agent1_t1_agent2_t2", "split_agent1_t2_agent2_t1")
     assert sum(shares[k] for k in parts) == pytest.approx(1.0)

@@ -10,19 +10,10 @@ import shutil
 import sys
 from pathlib import Path
 
-from fle.config import PRESETS, Config, ConfigError, build_config, load_yaml, to_dict
+from fle.config import PRESETS, ArgParser, Config, ConfigError, build_config, load_yaml, parse_sets, to_dict
 
 EXIT_BAD_INPUT = 2
 EXIT_FAULT = 1
-
-
-class UsageError(Exception):
-    pass
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, not argparse's usage block
-        raise UsageError(f"{self.prog}: {message}")
 
 
 def field_help() -> str:
@@ -34,9 +25,9 @@ def field_help() -> str:
     return "\n".join(lines)
 
 
-def build_parser() -> Parser:
-    p = Parser(prog="fle", description="Feudal Latent-space Exploration for multi-agent RL.")
-    sub = p.add_subparsers(dest="command", parser_class=Parser, required=True)
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="fle", description="Feudal Latent-space Exploration for multi-agent RL.")
+    sub = p.add_subparsers(dest="command", parser_class=ArgParser, required=True)
 
     t = sub.add_parser("train", help="train a run", epilog=field_help(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -86,16 +77,6 @@ def parse_int(name: str, value: str, minimum: int = 0) -> int:
     if v < minimum:
         raise ConfigError(f"{name}: got {v}, must be >= {minimum}")
     return v
-
-
-def parse_sets(items: list[str]) -> dict:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set: got {item!r}, expected KEY=VALUE")
-        out[key.strip()] = value
-    return out
 
 
 def config_from_args(args) -> Config:
@@ -246,7 +227,7 @@ def _bench(rest: list[str]) -> int:
     elif rest and rest[0] == "train":
         from fle.bench.train_bench import main as bench_main
     else:
-        raise UsageError("fle bench: choose 'env' or 'train' (fle bench env --help, fle bench train --help)")
+        raise ConfigError("fle bench: choose 'env' or 'train' (fle bench env --help, fle bench train --help)")
     return bench_main(rest[1:])
 
 
@@ -274,7 +255,7 @@ def main(argv: list[str] | None = None) -> int:
             return PASSTHROUGH[argv[0]](argv[1:])
         args = build_parser().parse_args(argv)
         return {"train": cmd_train, "eval": cmd_eval, "list": cmd_list}[args.command](args)
-    except (UsageError, ConfigError, EnvError, RunError) as exc:
+    except (ConfigError, EnvError, RunError) as exc:
         print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)
         return EXIT_BAD_INPUT
     except NumericalFault as exc:

@@ -8,6 +8,7 @@ run folder name, the resolved device) are computed by the trainer, never written
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import math
 import typing
@@ -19,6 +20,25 @@ import yaml
 
 class ConfigError(ValueError):
     """One line for the user: which setting is wrong and what it accepts."""
+
+
+class ArgParser(argparse.ArgumentParser):
+    """argparse whose errors are one :class:`ConfigError` line (exit code 2 in the CLI), not
+    argparse's usage block; every ``fle`` command parses with it."""
+
+    def error(self, message):
+        raise ConfigError(f"{self.prog}: {message}")
+
+
+def parse_sets(items: list[str]) -> dict[str, str]:
+    """``--set KEY=VALUE`` strings -> a mapping; values stay text, coerced per field later."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError(f"--set: got {item!r}, expected KEY=VALUE")
+        out[key.strip()] = value
+    return out
 
 
 def F(default, doc: str, *, min=None, max=None, min_exclusive: bool = False, choices=None):
@@ -71,8 +91,14 @@ def _coerce(name: str, tp, value):
         if not isinstance(value, bool):
             raise bad
         return value
+    if tp in (int, float) and isinstance(value, str):
+        try:  # YAML 1.1 reads exponents without a dot (1e-4, 9e5) as text
+            value = float(value)
+        except ValueError:
+            raise (bad if tp is int else ConfigError(f"{name}: got {value!r}, expected a finite number")) from None
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                or float(value) != int(value):
             raise bad
         return int(value)
     if tp is float:

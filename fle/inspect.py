@@ -22,7 +22,6 @@ deterministically (no action noise). Output goes to ``--out``, by default ``RUN_
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import json
@@ -33,7 +32,7 @@ import numpy as np
 import torch
 
 from fle.algos.fle import FLE
-from fle.config import Config, ConfigError, build_config
+from fle.config import ArgParser, Config, ConfigError, build_config
 from fle.runs import RunError, RunFolder, load_checkpoint
 from fle.training import make_env, make_learner
 
@@ -41,11 +40,6 @@ DPI = 90
 AGENT_MARKERS = ("o", "s", "^")  # the trajectory plot shows at most this many agents
 CHECKPOINT_MARKERS = ("v", "s", "o", "^", "D")  # the paper's Figure 5 uses v, s, o for 0k, 5k, 10k
 CHECKPOINTS = ("latest", "best")  # all the trainer keeps (``fle/training.py: train``)
-
-
-class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line through the CLI's bad-input handler, not argparse's usage block
-        raise ConfigError(f"{self.prog}: {message}")
 
 
 def positive_int(text: str) -> int:
@@ -69,9 +63,9 @@ def positive_float(text: str) -> float:
     return value
 
 
-def build_parser() -> Parser:
-    p = Parser(prog="fle inspect", description="Model inspection of trained runs (the paper's Sec. 4.4).")
-    sub = p.add_subparsers(dest="what", metavar="{heatmap,trajectories,tsne}", parser_class=Parser, required=True)
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="fle inspect", description="Model inspection of trained runs (the paper's Sec. 4.4).")
+    sub = p.add_subparsers(dest="what", metavar="{heatmap,trajectories,tsne}", parser_class=ArgParser, required=True)
 
     h = sub.add_parser("heatmap", help="Figure 7: next positions of both agents in the didactic scene")
     h.add_argument("run_dir")

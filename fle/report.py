@@ -19,7 +19,6 @@ Writes to ``--out`` (default: the first folder given):
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
@@ -30,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from fle.config import ConfigError
+from fle.config import ArgParser, ConfigError
 
 # Settings that may differ between the seeds of one group: everything else must match, or the
 # group mixes two experiments.
@@ -43,13 +42,8 @@ MODE_PREFIX = "eval/mode_"
 DPI = 100
 
 
-class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line through the CLI's bad-input handler, not argparse's usage block
-        raise ConfigError(f"{self.prog}: {message}")
-
-
-def build_parser() -> Parser:
-    p = Parser(prog="fle report", description="Tables and learning curves from run folders.")
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="fle report", description="Tables and learning curves from run folders.")
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run folders, or folders holding them (a sweep)")
     p.add_argument("--out", help="where to write (default: the first DIR)")
     p.add_argument("--metric", default="eval/return_mean", help="metrics.csv column to tabulate and plot")
@@ -143,8 +137,8 @@ def curve(run: Run, x_name: str, y_name: str) -> tuple[np.ndarray, np.ndarray]:
 def final_value(run: Run, name: str, source: str) -> float:
     """The metric at the run's last evaluation (``metrics``), or in its ``eval.json``."""
     if source == "eval":
-        key = name.removeprefix("eval/")
-        value = run.eval_json.get(key, run.eval_json.get("stats", {}).get(key))
+        ev, key = run.eval_json or {}, name.removeprefix("eval/")
+        value = ev.get(key, ev.get("stats", {}).get(key))
         return math.nan if value is None else float(value)
     logged = [v for v in (number(r.get(name)) for r in run.rows) if not math.isnan(v)]
     return logged[-1] if logged else math.nan
@@ -346,6 +340,8 @@ def main(argv: list[str]) -> int:
     modes = [c[len(MODE_PREFIX):] for c in known if c.startswith(MODE_PREFIX)]
     groups = group_runs(runs)
     out = Path(args.out or args.dirs[0])
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: '{out}' is a file, not a folder")
     out.mkdir(parents=True, exist_ok=True)
     group_rows, run_rows = summarise(groups, args.metric, stats, modes, args.final,
                                      set(args.failure_modes.split(",")))

@@ -17,7 +17,6 @@ validated (every run's config, every existing folder) before anything starts.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import fcntl
 import itertools
@@ -34,12 +33,13 @@ from typing import Any
 
 import yaml
 
-from fle.config import ConfigError, build_config, flatten_env, load_yaml
+from fle.config import ArgParser, ConfigError, build_config, flatten_env, load_yaml, parse_sets
 from fle.runs import RunFolder, atomic_write_text
 
 DEFAULT_SEEDS = 5
 POLL_S = 0.5
-"""How often a worker looks at its training subprocess; between looks it can be cancelled."""
+"""How often a worker looks at its training subprocess, and the driver at its runs; between
+looks each can be interrupted."""
 
 RAY_MISSING = "ray is not installed: pip install 'fle[sweep]'"
 # The run's own settings, set per run by the sweep itself: a base config may not fix them.
@@ -47,13 +47,13 @@ PER_RUN_KEYS = {"algo": "--algos or sweep: {algo: [...]}", "seed": "--seeds, --s
                 "out": "--out"}
 
 
-class Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line through the CLI's bad-input handler, not argparse's usage block
-        raise ConfigError(f"{self.prog}: {message}")
-
-
-def build_parser() -> Parser:
-    p = Parser(prog="fle sweep", description="Multi-seed sweeps over algorithms and a grid of settings, on Ray.")
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="fle sweep", description="Multi-seed sweeps over algorithms and a grid of settings, on Ray.",
+               epilog="CONFIG.yaml holds the settings of `fle train --help` (plus env.<key>) and an optional "
+                      "sweep: mapping of setting -> [values], or a list of such grids; sweep: may also list "
+                      "algo and seed. Runs go to SWEEP_DIR/<point>/<algo>/s<seed>; running the same command "
+                      "again skips complete runs and resumes stopped ones. Ctrl-C or kill stops the runs in "
+                      "flight at a checkpoint.")
     p.add_argument("config", help="YAML training config; an optional 'sweep:' mapping gives the grid")
     seeds = p.add_mutually_exclusive_group()
     seeds.add_argument("--seeds", metavar="K", help=f"seeds 0..K-1 (default: sweep.seed, else {DEFAULT_SEEDS})")
@@ -97,16 +97,6 @@ def parse_positive(flag: str, text: str) -> int:
     if value < 1:
         raise ConfigError(f"{flag}: got {value}, must be >= 1")
     return value
-
-
-def parse_sets(items: list[str]) -> dict[str, str]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError(f"--set: got {item!r}, expected KEY=VALUE")
-        out[key.strip()] = value
-    return out
 
 
 def read_sweep_config(path: str) -> tuple[dict[str, Any], list[dict[str, list]]]:
@@ -304,15 +294,18 @@ def main(argv: list[str]) -> int:
         if todo:
             run_on_ray(ray, todo, summary, workers, args.ray_address)
         summary.write()
-    failed = [r for r in summary.rows if r["status"] != "complete"]
-    print(f"{len(runs) - len(failed)} of {len(runs)} runs complete; summary: {summary.path}")
-    for row in failed:
-        print(f"  {row['path']}: {row['status']} {row['message']}".rstrip())
+    unfinished = [r for r in summary.rows if r["status"] != "complete"]
+    print(f"{len(runs) - len(unfinished)} of {len(runs)} runs complete; summary: {summary.path}")
+    for row in unfinished:
+        if row["status"] != "pending":  # the ones an interruption kept from starting are counted below
+            print(f"  {row['path']}: {row['status']} {row['message']}".rstrip())
     print(f"tables and curves: fle report {out}")
     if summary.interrupted:
-        print("interrupted: the runs in flight were checkpointed; run the same command to resume them")
+        waiting = sum(r["status"] == "pending" for r in summary.rows)
+        print(f"interrupted: the runs in flight were checkpointed and {waiting} not started; "
+              f"run the same command to go on")
         return 130
-    return 1 if failed else 0
+    return 1 if unfinished else 0
 
 
 class sweep_lock:
@@ -383,6 +376,7 @@ def run_on_ray(ray, todo: list[Run], summary: Summary, workers: int | None, addr
     from tqdm import tqdm
 
     start_ray(ray, address, workers)
+    stop_on_sigterm = signal.signal(signal.SIGTERM, raise_interrupt)
     try:
         if workers is None:
             workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
@@ -396,7 +390,8 @@ def run_on_ray(ray, todo: list[Run], summary: Summary, workers: int | None, addr
                         run = queue.pop(0)
                         run.path.parent.mkdir(parents=True, exist_ok=True)
                         pending[task.remote(train_args(run), str(log_path(run)))] = (run, time.time())
-                    ready, _ = ray.wait(list(pending), num_returns=1)
+                    # A timeout, so that Ctrl-C and SIGTERM are handled while runs go on.
+                    ready, _ = ray.wait(list(pending), num_returns=1, timeout=POLL_S)
                     for ref in ready:
                         run, t0 = pending.pop(ref)
                         row = finish(ray, ref, run, t0, summary)
@@ -410,7 +405,14 @@ def run_on_ray(ray, todo: list[Run], summary: Summary, workers: int | None, addr
                 for ref, (run, t0) in pending.items():
                     finish(ray, ref, run, t0, summary)
     finally:
+        signal.signal(signal.SIGTERM, stop_on_sigterm)
         ray.shutdown()
+
+
+def raise_interrupt(signum, frame):
+    """`kill` stops a sweep as Ctrl-C does (a sweep in the background, under nohup, ignores
+    SIGINT): the runs in flight checkpoint before it exits."""
+    raise KeyboardInterrupt
 
 
 def finish(ray, ref, run: Run, t0: float, summary: Summary) -> dict:

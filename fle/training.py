@@ -357,7 +357,8 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
                 "cuda": torch.cuda.get_rng_state_all() if torch.cuda.is_available() else []},
         "env": loop.env.state_dict(),
     }
-    if cfg.checkpoint_replay and loop.buffer.nbytes() <= cfg.replay_max_mb * 2**20:
+    # best.pt is for evaluation only: the replay buffer (hundreds of MB) goes in latest.pt
+    if path == run.latest and cfg.checkpoint_replay and loop.buffer.nbytes() <= cfg.replay_max_mb * 2**20:
         state["buffer"] = loop.buffer.state_dict()
     save_checkpoint(path, state)
 

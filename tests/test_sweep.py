@@ -202,6 +202,7 @@ def test_report_on_a_sweep_writes_table_csv_and_curves(swept, tmp_path):
     (["{runs}", "--metric", "eval/nope"], "--metric"),
     (["{runs}", "--x", "nope"], "--x"),
     (["{runs}", "--final", "eval"], "eval.json"),
+    (["{runs}", "--out", "{runs}/fle/s0/config.yaml"], "--out"),
 ])
 def test_report_bad_input_is_one_line_exit_2(tmp_path, capsys, args, names):
     fake_run(tmp_path / "runs", "fle", 0, 1.0, (1.0, 0.0, 0.0))

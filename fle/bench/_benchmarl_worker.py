@@ -233,6 +233,9 @@ def _run(s: dict) -> dict:
             "setup_s": setup_s,
             "warmup_s": timer.ends[0] - (t_setup + setup_s),
             "n_iters_timed": len(timed),
+            # Per timed iteration, to show how steady the machine was: [wall, collection] s.
+            "iterations_s": [[timer.ends[i] - timer.ends[i - 1], timer.collected[i] - timer.ends[i - 1]]
+                             for i in timed],
             "stopped_early": stopped_early,
             "partial": partial,
             "group_map": {g: list(a) for g, a in experiment.group_map.items()},

@@ -94,8 +94,9 @@ BENCHMARL_DEFAULTS: dict[str, Any] = {
     # BenchMARL shares policy and critic parameters by default; the benchmark does not.
     "share_params": False,
     "buffer_size": 1_000_000,
-    # Not a BenchMARL setting: one of its default iterations (6000 frames, 1000 steps) takes
-    # about 40 s on 2 CPU cores, so 2 timed iterations after the warm-up fit in ~2-3 minutes.
+    # Not a BenchMARL setting: one of its default iterations (6000 frames, 1000 steps) took
+    # 32-52 s on this 2-core CPU (far longer while other jobs crowded it), so 2 timed
+    # iterations after the warm-up fit in ~2-3 minutes.
     "n_iters": 2,
 }
 
@@ -108,9 +109,9 @@ def paper_settings() -> dict[str, Any]:
     Actor [512, 128], critic [1024, 512, 256], ReLU, batches of 1000 and a replay of 900 000
     frames, as the ``paper`` preset of our config. The paper updates once per environment step,
     so ``n_optimizer_steps == frames_per_batch``. At these sizes one BenchMARL optimiser step
-    costs about 0.3 s on a 2-core CPU (over 20 GFLOP of matmuls for 2 agents), so an iteration
-    is kept to 100 frames (10 steps of each of 10 environments) and 100 steps, about 30 s;
-    3 timed iterations after the warm-up one fit in about 2.5 minutes.
+    does over 20 GFLOP of matmuls for 2 agents and took ~0.5 s on this 2-core CPU (1 thread,
+    machine shared with other jobs), so an iteration is kept to 100 frames (10 steps of each of
+    10 environments) and 100 steps, ~30-55 s; the warm-up and 3 timed iterations took 199 s.
     """
     return {
         "actor_hidden": [512, 128],
@@ -290,6 +291,7 @@ def benchmarl_rates(
     Returns ``frames_per_s``, ``updates_per_s``, ``settings`` (as used), ``versions``
     (benchmarl, torchrl, tensordict, torch, pettingzoo) and details: ``frames``,
     ``optimizer_steps``, ``wall_s``, ``collect_s``, ``train_s``, ``setup_s``, ``warmup_s``,
+    ``iterations_s`` ([wall, collection] seconds of each timed iteration),
     ``process_s``, ``stopped_early``, ``killed_at_limit``, ``group_map``, ``n_walkers``,
     ``default_n_walkers`` (BenchMARL's) and ``threads``.
     """
@@ -316,6 +318,7 @@ def benchmarl_rates(
         "train_s": out["train_s"],
         "setup_s": out["setup_s"],
         "warmup_s": out["warmup_s"],
+        "iterations_s": out["iterations_s"],
         "process_s": time.perf_counter() - t0,
         "stopped_early": out["stopped_early"],
         "killed_at_limit": bool(out.get("partial", False)),

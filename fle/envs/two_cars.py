@@ -21,10 +21,10 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from fle.config import F
-from fle.envs.base import StepResult, VecEnv
+from fle.envs.base import StepResult
 from fle.envs.parallel_view import VecEnvParallelView
 from fle.envs.registry import EnvError, EnvSpec, register_env
-from fle.envs.turnplate import draw_uniform, first_episode_stats, spawn_env_rngs
+from fle.envs.seeded import SeededGame, draw_uniform, first_episode_stats, spawn_env_rngs
 
 
 @dataclass
@@ -59,7 +59,7 @@ class TwoCarsSettings:
     render_size: int = F(256, "Width of a rendered frame in pixels.", min=32)
 
 
-class TwoCars(VecEnv):
+class TwoCars(SeededGame):
     """``n_envs`` roads of ``n_agents / 2`` lanes, one pair of cars per lane. Actions
     ``[n_envs, n_agents, 1]``: steering. Agents ``2p`` and ``2p + 1`` are pair ``p``'s car going
     east and car going west. Observation of a car, in its own frame: ``[progress / gap,
@@ -91,14 +91,6 @@ class TwoCars(VecEnv):
         self.mode = np.zeros((n_envs, self.n_pairs))  # +1 passed left/left, -1 right/right, 0 not
         self._rngs = spawn_env_rngs(seed, n_envs)
         self._start(np.arange(n_envs))
-
-    def reset(self, seed: int | Sequence | None = None) -> np.ndarray:
-        """Reset every copy. A seed (int, or one per copy) reseeds the copies' streams; without
-        one they continue, as in Gymnasium."""
-        if seed is not None:
-            self._rngs = spawn_env_rngs(seed, self.n_envs)
-        self._start(np.arange(self.n_envs))
-        return self._obs()
 
     def set_state(self, progress=0.0, lateral=0.0, heading=0.0, t=0) -> np.ndarray:
         """Put every car in a hand-chosen state (each broadcast to ``[n_envs, n_agents]``, in

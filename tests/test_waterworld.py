@@ -542,8 +542,8 @@ def test_nothing_starts_inside_the_obstacle():
     (["--agents", "2"], "required: --env"),
 ])
 def test_bench_env_bad_arguments_are_one_line_and_exit_2(argv, message, capsys):
-    from fle.bench.env_bench import main
+    from fle.cli import main
 
-    assert main(argv) == 2
+    assert main(["bench", "env", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1

@@ -18,7 +18,6 @@ environment's python prints one JSON line with its rate.
 
 from __future__ import annotations
 
-import argparse
 import datetime
 import json
 import os
@@ -29,6 +28,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from fle.config import ArgParser, ConfigError
 
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
 REFERENCE_VENV = PROJECT_ROOT / ".bench" / "pz125-venv"
@@ -74,17 +75,8 @@ class BenchError(RuntimeError):
     """The reference could not be installed or run; printed as one line."""
 
 
-class _ArgumentError(ValueError):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line and exit code 2, not argparse's usage block
-        raise _ArgumentError(message)
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="fle bench env", description="Agent-steps per second: our env vs the reference.")
+def _parser() -> ArgParser:
+    p = ArgParser(prog="fle bench env", description="Agent-steps per second: our env vs the reference.")
     p.add_argument("--env", required=True, help="environment to benchmark: waterworld")
     p.add_argument("--agents", type=int, nargs="+", required=True, metavar="N", help="agent counts")
     p.add_argument("--n-envs", type=int, default=256, metavar="B", help="copies in our batch (default 256)")
@@ -96,22 +88,18 @@ def _parser() -> argparse.ArgumentParser:
 
 def _check(args) -> None:
     if args.env != "waterworld":
-        raise _ArgumentError(f"--env: no reference for '{args.env}'; the benchmarked env is waterworld")
+        raise ConfigError(f"--env: no reference for '{args.env}'; the benchmarked env is waterworld")
     if any(n < 1 for n in args.agents):
-        raise _ArgumentError(f"--agents: got {args.agents}, each must be >= 1")
+        raise ConfigError(f"--agents: got {args.agents}, each must be >= 1")
     if args.n_envs < 1:
-        raise _ArgumentError(f"--n-envs: got {args.n_envs}, must be >= 1")
+        raise ConfigError(f"--n-envs: got {args.n_envs}, must be >= 1")
     if not args.seconds > 0:
-        raise _ArgumentError(f"--seconds: got {args.seconds}, must be > 0")
+        raise ConfigError(f"--seconds: got {args.seconds}, must be > 0")
 
 
 def main(argv: list[str]) -> int:
-    try:
-        args = _parser().parse_args(argv)
-        _check(args)
-    except _ArgumentError as exc:
-        print(f"fle bench env: error: {exc}", file=sys.stderr)
-        return 2
+    args = _parser().parse_args(argv)
+    _check(args)
     try:
         python = ensure_reference_venv()
         results = []

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
@@ -27,7 +26,7 @@ from torch.utils.flop_counter import FlopCounterMode
 from fle.algos import ALGOS
 from fle.bench import plain_loop
 from fle.buffer import Batch, ReplayBuffer
-from fle.config import build_config
+from fle.config import ArgParser, ConfigError, build_config
 from fle.system import tune_allocator
 from fle.training import Counters, TrainLoop, make_buffer, make_env, make_learner, seed_everything
 from fle.algos.maddpg import OUNoise
@@ -35,15 +34,6 @@ from fle.algos.maddpg import OUNoise
 CPU_SIZES = {"actor_hidden": [64, 64], "critic_hidden": [128, 128], "batch_size": 256}
 PAPER_SIZES = {"actor_hidden": [512, 128], "critic_hidden": [1024, 512, 256], "batch_size": 1000}
 OBS_DIM, ACT_DIM = 31, 4  # Multi-Walker's walker: 31 observations, 4 torques
-
-
-class BenchArgError(ValueError):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):
-        raise BenchArgError(f"fle bench train: {message}")
 
 
 def learner_for(algo: str, n_agents: int, sizes: dict, activation: str = "relu"):
@@ -231,19 +221,15 @@ def machine() -> dict:
 
 
 def main(argv: list[str]) -> int:
-    p = _Parser(prog="fle bench train", description=__doc__)
+    p = ArgParser(prog="fle bench train", description=__doc__)
     p.add_argument("--json", help="write the results here")
     p.add_argument("--seconds", type=float, default=4.0, help="timing per measurement (items 1, 3, 5)")
     p.add_argument("--threads", type=int, default=1, help="torch threads on both sides (default 1)")
     p.add_argument("--benchmarl-budget", type=float, default=180.0, help="seconds per BenchMARL run")
     p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
-    try:
-        args = p.parse_args(argv)
-        if args.seconds <= 0 or args.threads < 1 or args.benchmarl_budget <= 0:
-            raise BenchArgError("fle bench train: --seconds, --threads and --benchmarl-budget must be positive")
-    except BenchArgError as exc:
-        print(f"error: {exc}", file=__import__("sys").stderr)
-        return 2
+    args = p.parse_args(argv)
+    if args.seconds <= 0 or args.threads < 1 or args.benchmarl_budget <= 0:
+        raise ConfigError("fle bench train: --seconds, --threads and --benchmarl-budget must be positive")
     torch.set_num_threads(args.threads)
     tune_allocator()  # for both sides alike: they run in this process
     result = {"machine": machine(), "settings": {"threads": args.threads, "seconds": args.seconds}}

@@ -107,10 +107,7 @@ def cmd_train(args) -> int:
         cfg = build_config(saved, extra, {"progress": False} if args.no_progress else {})
         if not run.latest.exists():
             raise RunError(f"'{run.path}' has no checkpoint to resume from")
-        import yaml
-        from fle.runs import atomic_write_text
-
-        atomic_write_text(run.config, yaml.safe_dump(to_dict(cfg), sort_keys=False))
+        write_config(run, cfg)
     else:
         cfg = config_from_args(args)
         out = Path(cfg.out or f"runs/{cfg.env.replace(':', '_').replace('/', '_')}-{cfg.algo}-n{cfg.agents}-s{cfg.seed}")
@@ -125,16 +122,22 @@ def cmd_train(args) -> int:
         if args.overwrite and out.exists():
             shutil.rmtree(out)
         out.mkdir(parents=True, exist_ok=True)
-        from fle.runs import atomic_write_text
-        import yaml
-
-        atomic_write_text(run.config, yaml.safe_dump(to_dict(cfg), sort_keys=False))
+        write_config(run, cfg)
     row = train(cfg, run, resume=bool(args.resume))
     print(f"run folder: {run.path}")
     if row.get("eval/return_mean") == row.get("eval/return_mean"):
         print(f"final eval return: {row['eval/return_mean']:.2f} ± {row['eval/return_se']:.2f} "
               f"over {cfg.eval_episodes} episodes")
     return 0
+
+
+def write_config(run, cfg: Config) -> None:
+    """The run's fully resolved ``config.yaml``, written atomically."""
+    import yaml
+
+    from fle.runs import atomic_write_text
+
+    atomic_write_text(run.config, yaml.safe_dump(to_dict(cfg), sort_keys=False))
 
 
 def check_replay_memory(cfg: Config, env) -> None:

@@ -144,18 +144,11 @@ def coerce_fields(cls, values: dict[str, Any], prefix: str = ""):
     for key, value in values.items():
         kwargs[key] = _coerce(prefix + key, hints[key], value)
         _check_bounds(prefix + key, fields[key], kwargs[key])
-    try:
-        obj = cls(**kwargs)
-    except ConfigError:
-        raise
+    obj = cls(**kwargs)
     for name, f in fields.items():  # defaults are checked too: a preset may have set them
         if name not in kwargs:
             _check_bounds(prefix + name, f, getattr(obj, name))
     return obj
-
-
-Algo = str
-Device = str
 
 
 @dataclass

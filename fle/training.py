@@ -73,6 +73,15 @@ def metric_columns(learner, env) -> list[str]:
             *stats, *evals, *losses]
 
 
+def make_loop(cfg: Config, device: torch.device) -> "TrainLoop":
+    """Seeded env, learner, replay buffer and exploration noise, ready to iterate."""
+    rng = seed_everything(cfg.seed)
+    env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
+    learner = make_learner(cfg, env, device)
+    noise = OUNoise((cfg.n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)
+    return TrainLoop(cfg, env, learner, make_buffer(cfg, env), noise, rng, Counters(), device)
+
+
 # -- the loop ---------------------------------------------------------------------------------
 @dataclass
 class Counters:
@@ -111,13 +120,8 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
     tune_allocator()
-    rng = seed_everything(cfg.seed)
-    env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
-    learner = make_learner(cfg, env, device)
-    buffer = make_buffer(cfg, env)
-    noise = OUNoise((cfg.n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)
-    counters = Counters()
-    loop = TrainLoop(cfg, env, learner, buffer, noise, rng, counters, device)
+    loop = make_loop(cfg, device)
+    env, learner, counters = loop.env, loop.learner, loop.c
     obs = env.reset(seed=cfg.seed)
     if resume:
         obs = restore(run, cfg, loop)

@@ -28,8 +28,7 @@ from fle.bench import plain_loop
 from fle.buffer import Batch, ReplayBuffer
 from fle.config import ArgParser, ConfigError, build_config
 from fle.system import tune_allocator
-from fle.training import Counters, TrainLoop, make_buffer, make_env, make_learner, seed_everything
-from fle.algos.maddpg import OUNoise
+from fle.training import make_env, make_loop
 
 CPU_SIZES = {"actor_hidden": [64, 64], "critic_hidden": [128, 128], "batch_size": 256}
 PAPER_SIZES = {"actor_hidden": [512, 128], "critic_hidden": [1024, 512, 256], "batch_size": 1000}
@@ -129,14 +128,9 @@ def trainer_rates(settings: dict, iterations: int, env_preset: str = "default") 
     })
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
-    rng = seed_everything(0)
-    env = make_env(cfg, cfg.n_envs, 0, cfg.env_workers)
-    learner = make_learner(cfg, env, torch.device("cpu"))
-    buffer = make_buffer(cfg, env)
-    noise = OUNoise((n_envs, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng)
-    c = Counters()
-    loop = TrainLoop(cfg, env, learner, buffer, noise, rng, c, torch.device("cpu"))
-    obs = env.reset(seed=0)
+    loop = make_loop(cfg, torch.device("cpu"))
+    env, c = loop.env, loop.c
+    obs = env.reset(seed=cfg.seed)
     try:
         for _ in range(per_iter):  # warm-up iteration (BenchMARL's first iteration is not timed either)
             obs = loop.iterate(obs)
@@ -175,12 +169,9 @@ def step_time_by_n(seconds: float) -> dict:
         cfg = build_config({"env": env_name, "agents": n, "algo": "fle", "n_envs": 1, "update_every": 1,
                             "updates_per_round": 1, "learning_starts": 0, "steps": 10**9, **CPU_SIZES,
                             "commander_hidden": CPU_SIZES["critic_hidden"]})
-        rng = seed_everything(0)
-        env = make_env(cfg, 1, 0)
-        learner = make_learner(cfg, env, torch.device("cpu"))
-        loop = TrainLoop(cfg, env, learner, make_buffer(cfg, env), OUNoise((1, n, env.act_dim), 0.15, 0.2, rng), rng,
-                         Counters(), torch.device("cpu"))
-        obs = env.reset(seed=0)
+        loop = make_loop(cfg, torch.device("cpu"))
+        env = loop.env
+        obs = env.reset(seed=cfg.seed)
         for _ in range(cfg.batch_size):
             obs = loop.iterate(obs)
         best, deadline = math.inf, time.perf_counter() + seconds

@@ -165,7 +165,9 @@ def _settings_from_signature(module_path: str, factory: Callable) -> type | None
     return dataclasses.make_dataclass("PettingZooSettings", fields) if fields else None
 
 
-def _import_factory(module_path: str) -> Callable:
+def _import_factory(module_path: str) -> tuple[Callable, Callable | None]:
+    """The module's ``parallel_env`` and, where it has one, its ``raw_env`` (whose signature
+    lists the keyword arguments)."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")

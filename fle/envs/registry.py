@@ -8,7 +8,6 @@ Adding an environment is one :func:`register_env` call (recipe in ``docs/extendi
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -136,12 +135,4 @@ def _load_builtins() -> None:
     import importlib
 
     for module in ("fle.envs.multiwalker", "fle.envs.waterworld", "fle.envs.turnplate", "fle.envs.two_cars"):
-        try:
-            importlib.import_module(module)
-        except ModuleNotFoundError as exc:
-            if exc.name != module:
-                raise
-
-
-def settings_dict(settings) -> dict[str, Any]:
-    return dataclasses.asdict(settings) if dataclasses.is_dataclass(settings) else dict(settings)
+        importlib.import_module(module)

@@ -64,3 +64,13 @@ class SeededGame(VecEnv):
             self._rngs = spawn_env_rngs(seed, self.n_envs)
         self._start(np.arange(self.n_envs))
         return self._obs()
+
+    def _autoreset(self, done: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(obs, final_obs)`` after a step: copies where ``done`` start a new episode, and
+        ``final_obs`` keeps the last observation of the one they finished."""
+        final_obs = self._obs()
+        which = np.flatnonzero(done)
+        if not which.size:
+            return final_obs, final_obs
+        self._start(which)
+        return self._obs(), final_obs

@@ -182,13 +182,7 @@ class Turnplate(SeededGame):
             "turned": self._turned.astype(float),
             "direction": np.where(self._turned, np.sign(self._turned_angle), 0.0),
         }
-        final_obs = self._obs()
-        done = np.flatnonzero(truncated)
-        if done.size:
-            self._start(done)
-            obs = self._obs()
-        else:
-            obs = final_obs
+        obs, final_obs = self._autoreset(truncated)
         return StepResult(obs=obs, reward=reward, terminated=terminated, truncated=truncated,
                           final_obs=final_obs, episode_stats=stats)
 

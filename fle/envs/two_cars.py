@@ -179,13 +179,7 @@ class TwoCars(SeededGame):
             "left_left": np.mean(self.mode > 0.0, axis=-1),
             "right_right": np.mean(self.mode < 0.0, axis=-1),
         }
-        final_obs = self._obs()
-        done = np.flatnonzero(terminated | truncated)
-        if done.size:
-            self._start(done)
-            obs = self._obs()
-        else:
-            obs = final_obs
+        obs, final_obs = self._autoreset(terminated | truncated)
         return StepResult(obs=obs, reward=reward, terminated=terminated, truncated=truncated,
                           final_obs=final_obs, episode_stats=stats)
 

@@ -5,6 +5,15 @@ A :class:`GroupedMLP` holds ``n_groups`` independent MLPs as stacked weights
 critics) cost one kernel per layer instead of N. With ``n_groups == 1`` the single set of weights
 is shared by every agent (parameter sharing, PS-DDPG) and the agents are folded into the batch.
 Inputs and outputs use the project's convention ``[batch, n_agents, dim]``.
+
+Why the forward and backward passes are written by hand (``_GroupedMLPFn``): autograd would
+record every layer, bias add and activation as its own node and allocate a fresh tensor for each
+gradient. One hand-written node per network computes the same gradients with fewer passes over
+memory (activation backward in place on the incoming gradient, weight gradients written straight
+into one flat buffer) and fewer kernel calls. All of a network's weights and biases live in one
+flat parameter, so an optimiser step and a target update (Eq. 10) are one call per network.
+Measured in docs/performance.md; the gradients are checked against autograd on separate
+``nn.Linear`` stacks in tests/test_algos.py.
 """
 
 from __future__ import annotations
@@ -14,33 +23,106 @@ import math
 import torch
 from torch import nn
 
+_ACT_BACKWARD = {  # d(activation)/d(input), written from the activation's *output*, in place
+    "relu": lambda g, out: torch.ops.aten.threshold_backward.grad_input(g, out, 0.0, grad_input=g),
+    "tanh": lambda g, out: torch.ops.aten.tanh_backward.grad_input(g, out, grad_input=g),
+}
+_ACT = {"relu": torch.relu_, "tanh": torch.tanh_}
+
+
+class _GroupedMLPFn(torch.autograd.Function):
+    """The whole MLP as one autograd node. Inputs: ``h`` ``[G, B, in]`` (may be an expanded
+    view), ``own_delta`` ``[G, B, act]`` or None (see :class:`JointInputMLP`), ``flat`` (every
+    weight and bias), ``net`` (the layout)."""
+
+    @staticmethod
+    def forward(ctx, h, own_delta, flat, net):
+        weights, biases = net.split(flat)
+        last = len(weights) - 1
+        inputs = []  # each layer's input: the data, then every hidden activation's output
+        for k, (w, b) in enumerate(zip(weights, biases)):
+            inputs.append(h)
+            h = torch.baddbmm(b, h, w)
+            if k == 0 and own_delta is not None:
+                h.baddbmm_(own_delta, net.own_rows(w))
+            if k < last:
+                h = net.act(h)  # in place: baddbmm's output is not needed again
+        if net.out_act == "tanh":
+            h = torch.tanh_(h)
+        ctx.net = net
+        # Saved through autograd so that they are version-checked and freed after the backward
+        # pass; the output only where the tanh backward needs it.
+        ctx.save_for_backward(flat, own_delta, h if net.out_act == "tanh" else None, *inputs)
+        return h
+
+    @staticmethod
+    @torch.autograd.function.once_differentiable
+    def backward(ctx, g):
+        net = ctx.net
+        flat, own_delta, out, *inputs = ctx.saved_tensors
+        need_h, need_delta, need_w = ctx.needs_input_grad[:3]
+        weights, biases = net.split(flat)
+        grad_flat = torch.empty_like(flat) if need_w else None
+        g_w, g_b = net.split(grad_flat) if need_w else (None, None)
+        act_backward = _ACT_BACKWARD[net.activation]
+        g = g.contiguous()
+        if net.out_act == "tanh":
+            g = torch.ops.aten.tanh_backward(g, out)
+        grad_h = grad_delta = None
+        for k in range(len(weights) - 1, -1, -1):
+            if need_w:
+                torch.bmm(inputs[k].transpose(1, 2), g, out=g_w[k])
+                torch.sum(g, 1, keepdim=True, out=g_b[k])
+            if k > 0:
+                g = act_backward(torch.bmm(g, weights[k].transpose(1, 2)), inputs[k])
+                continue
+            if own_delta is not None:
+                if need_delta:
+                    grad_delta = torch.bmm(g, net.own_rows(weights[0]).transpose(1, 2))
+                if need_w:
+                    net.own_rows(g_w[0]).add_(torch.bmm(own_delta.transpose(1, 2), g))
+            if need_h:
+                grad_h = torch.bmm(g, weights[0].transpose(1, 2))
+        return grad_h, grad_delta, grad_flat, None
+
 
 class GroupedMLP(nn.Module):
     def __init__(self, n_groups: int, in_dim: int, hidden: tuple[int, ...], out_dim: int,
                  out_act: str | None = None, init: str = "normal", init_gain: float = 1.0,
                  activation: str = "relu"):
         super().__init__()
-        self.n_groups = n_groups
+        self.n_groups, self.out_act, self.activation = n_groups, out_act, activation
+        self.act = _ACT[activation]
         sizes = [in_dim, *hidden, out_dim]
-        self.weights = nn.ParameterList()
-        self.biases = nn.ParameterList()
-        for fan_in, fan_out in zip(sizes[:-1], sizes[1:]):
-            w = torch.empty(n_groups, fan_in, fan_out)
-            b = torch.zeros(n_groups, 1, fan_out)
-            if init == "normal":
-                # The paper initialises "by random normal" (Sec. 4.2) without a scale; a std of
-                # gain/sqrt(fan_in) keeps activations O(1) through the [1024, 512, 256] critic.
-                nn.init.normal_(w, 0.0, init_gain / math.sqrt(fan_in))
-            else:  # PyTorch's nn.Linear default, for comparison
-                bound = 1.0 / math.sqrt(fan_in)
-                nn.init.uniform_(w, -bound, bound)
-                nn.init.uniform_(b, -bound, bound)
-            self.weights.append(nn.Parameter(w))
-            self.biases.append(nn.Parameter(b))
-        self.out_act = out_act
-        # In place: baddbmm's backward needs its inputs, not its output, so the activation can
-        # overwrite it and save one allocation and one pass over memory per layer.
-        self.act = {"relu": torch.relu_, "tanh": torch.tanh_}[activation]
+        # weight [G, in, out] then bias [G, 1, out], layer after layer
+        self.shapes = [s for i, o in zip(sizes[:-1], sizes[1:]) for s in ((n_groups, i, o), (n_groups, 1, o))]
+        self.numels = [math.prod(s) for s in self.shapes]
+        self.flat = nn.Parameter(torch.zeros(sum(self.numels)))
+        with torch.no_grad():
+            for (w, b), (fan_in, _) in zip(zip(*self.split(self.flat)), zip(sizes[:-1], sizes[1:])):
+                if init == "normal":
+                    # The paper initialises "by random normal" (Sec. 4.2) without a scale; a std of
+                    # gain/sqrt(fan_in) keeps activations O(1) through the [1024, 512, 256] critic.
+                    nn.init.normal_(w, 0.0, init_gain / math.sqrt(fan_in))
+                else:  # PyTorch's nn.Linear default, for comparison
+                    bound = 1.0 / math.sqrt(fan_in)
+                    nn.init.uniform_(w, -bound, bound)
+                    nn.init.uniform_(b, -bound, bound)
+
+    def split(self, flat: torch.Tensor) -> tuple[list[torch.Tensor], list[torch.Tensor]]:
+        """Views of ``flat`` (the parameter or its gradient): weights ``[G, in, out]`` and
+        biases ``[G, 1, out]`` of every layer."""
+        parts = flat.split(self.numels)
+        views = [p.view(s) for p, s in zip(parts, self.shapes)]
+        return views[0::2], views[1::2]
+
+    @property
+    def weights(self) -> list[torch.Tensor]:
+        return self.split(self.flat)[0]
+
+    @property
+    def biases(self) -> list[torch.Tensor]:
+        return self.split(self.flat)[1]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``x``: ``[batch, n_agents, in]`` -> ``[batch, n_agents, out]``.
@@ -53,62 +135,39 @@ class GroupedMLP(nn.Module):
         # [n_agents, batch, in]: one matmul per layer for all agents
         return self.forward_groups(x.transpose(0, 1)).transpose(0, 1)
 
-    def forward_groups(self, h: torch.Tensor) -> torch.Tensor:
+    def forward_groups(self, h: torch.Tensor, own_delta: torch.Tensor | None = None) -> torch.Tensor:
         """Group-major ``[n_groups, batch, in]`` -> ``[n_groups, batch, out]``."""
-        last = len(self.weights) - 1
-        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
-            h = torch.baddbmm(b, h, w)
-            if k < last:
-                h = self.act(h)
-        if self.out_act == "tanh":
-            h = torch.tanh(h)
-        return h
+        return _GroupedMLPFn.apply(h, own_delta, self.flat, self)
 
 
-class JointInputMLP(nn.Module):
+class JointInputMLP(GroupedMLP):
     """``n_groups`` MLPs that all read one joint input (MADDPG's centralised critics, each on
     ``(s, a_1..a_N)``), with per-group weights.
 
-    The first layer of every group is one matmul ``[B, in] @ [in, G * H]`` on the shared input
-    instead of G matmuls on G copies of it. For the actor update (Eq. 3, 8), where critic i sees
-    agent i's *recomputed* action and the others' stored ones, ``own_delta`` ``[B, G, act]``
-    (recomputed minus stored action of each group's own agent) adds
-    ``own_delta_i @ W1_i[rows of a_i]`` to group i's first layer: exactly the substituted input,
-    without building N modified copies of it. Group i's own action occupies input columns
-    ``own_offset + i * act_dim ...``.
+    The joint input is passed once, as a stride-0 view ``[G, B, in]``: no copies of it. For the
+    actor update (Eq. 3, 8), where critic i sees agent i's *recomputed* action and the others'
+    stored ones, ``own_delta`` ``[B, G, act]`` (recomputed minus stored action of each group's
+    own agent) adds ``own_delta_i @ W1_i[rows of a_i]`` to group i's first layer: exactly the
+    substituted input, without building N modified copies of it. Group i's own action occupies
+    input columns ``own_offset + i * act_dim ...``.
     """
 
     def __init__(self, n_groups: int, in_dim: int, hidden: tuple[int, ...], out_dim: int, own_offset: int,
                  act_dim: int, init: str = "normal", init_gain: float = 1.0, activation: str = "relu"):
-        super().__init__()
-        first = hidden[0] if hidden else out_dim
-        w = torch.empty(in_dim, n_groups, first)
-        b = torch.zeros(n_groups, 1, first)
-        if init == "normal":
-            nn.init.normal_(w, 0.0, init_gain / math.sqrt(in_dim))
-        else:
-            bound = 1.0 / math.sqrt(in_dim)
-            nn.init.uniform_(w, -bound, bound)
-            nn.init.uniform_(b, -bound, bound)
-        self.w1, self.b1 = nn.Parameter(w), nn.Parameter(b)
-        self.n_groups, self.own_offset, self.act_dim = n_groups, own_offset, act_dim
-        self.act = {"relu": torch.relu_, "tanh": torch.tanh_}[activation]
-        self.rest = GroupedMLP(n_groups, first, tuple(hidden[1:]), out_dim, init=init, init_gain=init_gain,
-                               activation=activation) if hidden else None
+        super().__init__(n_groups, in_dim, hidden, out_dim, init=init, init_gain=init_gain, activation=activation)
+        self.own_offset, self.act_dim = own_offset, act_dim
+
+    def own_rows(self, w1: torch.Tensor) -> torch.Tensor:
+        """``[G, act, H]``: block i of critic i's first-layer rows, the weights of agent i's own
+        action (a strided view of ``w1`` ``[G, in, H]``, or of its gradient)."""
+        g, a = self.n_groups, self.act_dim
+        rows = w1[:, self.own_offset:self.own_offset + g * a].view(g, g, a, -1)
+        return torch.diagonal(rows, dim1=0, dim2=1).permute(2, 0, 1)
 
     def forward(self, x: torch.Tensor, own_delta: torch.Tensor | None = None) -> torch.Tensor:
         """``x`` ``[B, in]`` -> ``[B, n_groups, out]``."""
-        batch = x.shape[0]
-        g, width = self.n_groups, self.w1.shape[2]
-        h = (x @ self.w1.reshape(x.shape[1], g * width)).view(batch, g, width).transpose(0, 1) + self.b1
-        if own_delta is not None:
-            rows = self.w1[self.own_offset:self.own_offset + g * self.act_dim]  # [G * A, G, H]
-            # block i of rows, column group i: agent i's own-action weights in critic i
-            w_own = torch.diagonal(rows.view(g, self.act_dim, g, width), dim1=0, dim2=2).permute(2, 0, 1)
-            h = torch.baddbmm(h, own_delta.transpose(0, 1), w_own)
-        if self.rest is None:
-            return h.transpose(0, 1)
-        return self.rest.forward_groups(self.act(h)).transpose(0, 1)
+        delta = own_delta.transpose(0, 1) if own_delta is not None else None
+        return self.forward_groups(x.expand(self.n_groups, *x.shape), delta).transpose(0, 1)
 
 
 def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:

@@ -109,7 +109,8 @@ def test_actor_i_gradient_flows_through_its_own_action_only():
     b = batch()
     q_pi = learner.q_own(b.obs, b.act, learner.actor(b.obs))
     # Q_0 sees agent 1's stored action, so its gradient reaches actor 0 and never actor 1.
-    g = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.weights[0])[0]
+    flat = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.flat)[0]
+    g = learner.actor.split(flat)[0][0]  # first-layer weights, [agent, in, out]
     assert g[1].abs().sum() == 0 and g[0].abs().sum() > 0
 
 
@@ -117,9 +118,9 @@ def reference_q(critic, x):
     """Critic i on its own [B, in] input, written as a plain MLP from the same weights."""
     outs = []
     for i in range(x.shape[1]):
-        h = x[:, i] @ critic.w1[:, i] + critic.b1[i, 0]
-        for w, bias in zip(critic.rest.weights, critic.rest.biases):
-            h = torch.relu(h) @ w[i] + bias[i, 0]
+        h = x[:, i]
+        for k, (w, bias) in enumerate(zip(critic.weights, critic.biases)):
+            h = (torch.relu(h) if k else h) @ w[i] + bias[i, 0]
         outs.append(h)
     return torch.stack(outs, 1).squeeze(-1)
 
@@ -162,11 +163,13 @@ def test_eval_mean_latent_is_deterministic_and_sample_is_not():
     assert not (learner.act(obs, "eval_sample") == learner.act(obs, "eval_sample")).all()
 
 
+@pytest.mark.parametrize("activation", ["relu", "tanh"])
 @pytest.mark.parametrize("shared", [False, True])
-def test_grouped_mlp_equals_separate_networks(shared):
+def test_grouped_mlp_equals_separate_networks(shared, activation):
     torch.manual_seed(0)
     groups = 1 if shared else N
-    net = GroupedMLP(groups, OBS, (7, 6), ACT, out_act="tanh")
+    net = GroupedMLP(groups, OBS, (7, 6), ACT, out_act="tanh", activation=activation)
+    hidden_act = {"relu": torch.nn.ReLU, "tanh": torch.nn.Tanh}[activation]
     x = torch.randn(B, N, OBS, requires_grad=True)
     y = net(x)
     y.square().sum().backward()
@@ -177,7 +180,7 @@ def test_grouped_mlp_equals_separate_networks(shared):
             lin = torch.nn.Linear(w.shape[1], w.shape[2])
             lin.weight.data = w.data[g].T.clone()
             lin.bias.data = b.data[g, 0].clone()
-            layers += [lin, torch.nn.ReLU()] if k < len(net.weights) - 1 else [lin, torch.nn.Tanh()]
+            layers += [lin, hidden_act()] if k < len(net.weights) - 1 else [lin, torch.nn.Tanh()]
         seq = torch.nn.Sequential(*layers)
         xi = x.detach()[:, i].clone().requires_grad_(True)
         yi = seq(xi)
@@ -185,7 +188,34 @@ def test_grouped_mlp_equals_separate_networks(shared):
         yi.square().sum().backward()
         assert torch.allclose(xi.grad, x.grad[:, i], atol=1e-5)
         if not shared:
-            assert torch.allclose(seq[0].weight.grad.T, net.weights[0].grad[i], atol=1e-5)
+            grad_w, grad_b = net.split(net.flat.grad)
+            for k, lin in enumerate(seq[0::2]):
+                assert torch.allclose(lin.weight.grad.T, grad_w[k][i], atol=1e-5)
+                assert torch.allclose(lin.bias.grad, grad_b[k][i, 0], atol=1e-5)
+
+
+def test_centralised_critic_gradients_equal_autograd_on_substituted_inputs():
+    # The hand-written backward of the joint-input critic (fle/nets.py) against autograd through
+    # plain per-critic matmuls on explicitly substituted inputs: gradients for the critic's
+    # weights (the own-action rows included), the recomputed actions and the joint input.
+    learner = make("maddpg", critic_hidden=[8, 6])
+    critic, b = learner.critic, batch()
+    new_act = (torch.rand(B, N, ACT) * 2 - 1).requires_grad_(True)
+    joint = torch.cat([b.obs.reshape(B, -1), b.act.reshape(B, -1)], -1).requires_grad_(True)
+    weight = torch.randn(B, N)
+    got = torch.autograd.grad((critic(joint, own_delta=new_act - b.act).squeeze(-1) * weight).sum(),
+                              [critic.flat, new_act, joint])
+    rows = []
+    for i in range(N):  # critic i's input: the joint input with agent i's action replaced
+        cols = slice(N * OBS + i * ACT, N * OBS + (i + 1) * ACT)
+        # joint + (new - stored) in agent i's columns: the value is new_act[:, i], and the joint
+        # input keeps its gradient there, as in the critic's own formulation
+        own = joint[:, cols] + new_act[:, i] - b.act[:, i]
+        rows.append(torch.cat([joint[:, :cols.start], own, joint[:, cols.stop:]], -1))
+    want = torch.autograd.grad((reference_q(critic, torch.stack(rows, 1)) * weight).sum(),
+                               [critic.flat, new_act, joint])
+    for g, w in zip(got, want):
+        assert torch.allclose(g, w, atol=1e-5)
 
 
 def test_ps_ddpg_shares_one_actor_and_a_local_critic():

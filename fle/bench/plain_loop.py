@@ -31,7 +31,7 @@ from contextlib import contextmanager
 import torch
 from torch import nn
 
-__all__ = ["plain_loop_rounds_per_s", "count_update_flops", "matmul_peak_flops"]
+__all__ = ["PlainMaddpg", "plain_loop_rounds_per_s", "count_update_flops", "matmul_peak_flops", "matmul_step"]
 
 # Values of a usual MADDPG set-up; they do not change the amount of work, only the numbers.
 _GAMMA = 0.95
@@ -70,7 +70,7 @@ def _check_sizes(n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_
             raise ValueError(f"{name}: expected a list of positive integers, got {hs!r}")
 
 
-class _PlainMaddpg:
+class PlainMaddpg:
     """The networks, optimisers and one fixed random batch of the plain loop."""
 
     def __init__(self, n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_size, seed=0):
@@ -171,7 +171,7 @@ def plain_loop_rounds_per_s(
     if not seconds > 0:
         raise ValueError(f"seconds: expected a positive number, got {seconds!r}")
     with _torch_threads(threads):
-        model = _PlainMaddpg(n_agents, obs_dim, act_dim, tuple(actor_hidden), tuple(critic_hidden),
+        model = PlainMaddpg(n_agents, obs_dim, act_dim, tuple(actor_hidden), tuple(critic_hidden),
                              batch_size)
         warm_until = time.perf_counter() + 0.1 * seconds
         done = 0
@@ -242,6 +242,17 @@ def count_update_flops(
         + a + c + c + c + a + (a - a1)  # actor step
     )
     return n_agents * per_agent
+
+
+def matmul_step(size: int = 2048):
+    """A callable doing one float32 ``size x size`` product into a preallocated output, and its
+    FLOP count: the unit of :func:`matmul_peak_flops`, for benchmarks that interleave it with
+    other work."""
+    gen = torch.Generator().manual_seed(0)
+    a = torch.randn(size, size, generator=gen)
+    b = torch.randn(size, size, generator=gen)
+    out = torch.empty(size, size)
+    return (lambda: torch.mm(a, b, out=out)), 2.0 * size**3
 
 
 def matmul_peak_flops(size: int = 2048, seconds: float = 2.0) -> float:

@@ -50,18 +50,33 @@ def random_batch(n_agents: int, batch: int) -> Batch:
                  torch.zeros(batch))
 
 
-def update_rate(learner, batch: Batch, seconds: float) -> float:
-    """Update rounds per second on a fixed batch (the same data work as the plain loop)."""
-    for _ in range(3):
-        learner.update(batch)
-    best, deadline = 0.0, time.perf_counter() + seconds
-    while time.perf_counter() < deadline:  # best of short repeats: the machine is noisy
-        t, k = time.perf_counter(), 0
-        while time.perf_counter() - t < seconds / 5:
-            learner.update(batch)
-            k += 1
-        best = max(best, k / (time.perf_counter() - t))
-    return best
+def interleaved_rates(work: dict, seconds: float, slices: int = 10) -> dict:
+    """Rates of several kinds of work measured in turn, for ratios that the machine's noise
+    does not bend: ``work`` maps a name to ``(step, units)``, a callable and the units one call
+    does (rounds, FLOP). Every name gets ``slices`` short slices of ``seconds / slices`` in all,
+    run round-robin, so that a slow phase of the machine (other tenants, clock changes) reaches
+    every side alike. Returns, per name, the best slice's rate (units per second) and every
+    slice's rate, in order."""
+    for step, _ in work.values():  # warm-up: allocator, BLAS and oneDNN settle
+        for _ in range(3):
+            step()
+    per_slice = seconds / slices / len(work)
+    rates = {name: [] for name in work}
+    for _ in range(slices):
+        for name, (step, units) in work.items():
+            t, k = time.perf_counter(), 0
+            while k == 0 or time.perf_counter() - t < per_slice:
+                step()
+                k += 1
+            rates[name].append(k * units / (time.perf_counter() - t))
+    return {name: {"best": max(r), "slices": r} for name, r in rates.items()}
+
+
+def slice_ratio(rates: dict, a: str, b: str) -> dict:
+    """Ratio of ``a`` over ``b``: of the best slices, and the median of slice-by-slice ratios
+    (the two sides' slices ran next to each other)."""
+    pairs = sorted(x / y for x, y in zip(rates[a]["slices"], rates[b]["slices"]))
+    return {"ratio": rates[a]["best"] / rates[b]["best"], "ratio_median": pairs[len(pairs) // 2]}
 
 
 def update_flops(learner, batch: Batch) -> int:
@@ -70,36 +85,44 @@ def update_flops(learner, batch: Batch) -> int:
     return int(counter.get_total_flops())
 
 
+def plain_model(n: int, sizes: dict) -> plain_loop.PlainMaddpg:
+    return plain_loop.PlainMaddpg(n, OBS_DIM, ACT_DIM, tuple(sizes["actor_hidden"]), tuple(sizes["critic_hidden"]),
+                                  sizes["batch_size"])
+
+
 def vs_plain_loop(seconds: float) -> dict:
     out = {}
     for n in (2, 5):
-        ours = update_rate(learner_for("maddpg", n, CPU_SIZES), random_batch(n, CPU_SIZES["batch_size"]), seconds)
-        plain = plain_loop.plain_loop_rounds_per_s(n, OBS_DIM, ACT_DIM, CPU_SIZES["actor_hidden"],
-                                                   CPU_SIZES["critic_hidden"], CPU_SIZES["batch_size"], seconds=seconds)
-        fle = update_rate(learner_for("fle", n, CPU_SIZES), random_batch(n, CPU_SIZES["batch_size"]), seconds)
-        out[n] = {"ours_rounds_per_s": ours, "plain_rounds_per_s": plain, "ratio": ours / plain,
-                  "fle_rounds_per_s": fle}
-        print(f"[1] cpu sizes, {n} agents: ours {ours:.1f} rounds/s (fle {fle:.1f}), plain loop {plain:.1f}: "
-              f"{ours / plain:.2f}x")
+        b = random_batch(n, CPU_SIZES["batch_size"])
+        ours, fle, plain = learner_for("maddpg", n, CPU_SIZES), learner_for("fle", n, CPU_SIZES), plain_model(n, CPU_SIZES)
+        rates = interleaved_rates({"ours": (lambda: ours.update(b), 1), "plain": (plain.update_round, 1),
+                                   "fle": (lambda: fle.update(b), 1)}, 3 * seconds)
+        out[n] = {"ours_rounds_per_s": rates["ours"]["best"], "plain_rounds_per_s": rates["plain"]["best"],
+                  "fle_rounds_per_s": rates["fle"]["best"], **slice_ratio(rates, "ours", "plain")}
+        print(f"[1] cpu sizes, {n} agents: ours {rates['ours']['best']:.1f} rounds/s (fle {rates['fle']['best']:.1f}), "
+              f"plain loop {rates['plain']['best']:.1f}: {out[n]['ratio']:.2f}x (slice median {out[n]['ratio_median']:.2f}x)")
     return out
 
 
 def flops_efficiency(seconds: float) -> dict:
     n = 2
     learner, batch = learner_for("maddpg", n, PAPER_SIZES), random_batch(n, PAPER_SIZES["batch_size"])
+    plain = plain_model(n, PAPER_SIZES)
     flops = update_flops(learner, batch)
-    rate = update_rate(learner, batch, seconds)
-    peak = plain_loop.matmul_peak_flops()
-    plain = plain_loop.plain_loop_rounds_per_s(n, OBS_DIM, ACT_DIM, PAPER_SIZES["actor_hidden"],
-                                               PAPER_SIZES["critic_hidden"], PAPER_SIZES["batch_size"], seconds=seconds)
     plain_flops = plain_loop.count_update_flops(n, OBS_DIM, ACT_DIM, PAPER_SIZES["actor_hidden"],
                                                 PAPER_SIZES["critic_hidden"], PAPER_SIZES["batch_size"])
-    eff = flops * rate / peak
-    print(f"[3] paper sizes, 2 agents: {flops / 1e9:.2f} GFLOP per update x {rate:.2f}/s = "
-          f"{flops * rate / 1e9:.1f} GFLOP/s; matmul peak {peak / 1e9:.1f} GFLOP/s: {100 * eff:.0f}% "
-          f"(plain loop: {plain:.2f} rounds/s, {plain_flops / 1e9:.2f} GFLOP each, {100 * plain * plain_flops / peak:.0f}%)")
-    return {"update_flops": flops, "updates_per_s": rate, "matmul_peak_flops": peak, "efficiency": eff,
-            "plain_rounds_per_s": plain, "plain_update_flops": plain_flops, "plain_efficiency": plain * plain_flops / peak}
+    rates = interleaved_rates({"ours": (lambda: learner.update(batch), flops), "plain": (plain.update_round, plain_flops),
+                               "matmul": plain_loop.matmul_step()}, 3 * seconds)
+    peak = rates["matmul"]["best"]
+    eff, plain_eff = slice_ratio(rates, "ours", "matmul"), slice_ratio(rates, "plain", "matmul")
+    print(f"[3] paper sizes, 2 agents: {flops / 1e9:.2f} GFLOP per update x {rates['ours']['best'] / flops:.2f}/s = "
+          f"{rates['ours']['best'] / 1e9:.1f} GFLOP/s; matmul peak {peak / 1e9:.1f} GFLOP/s: {100 * eff['ratio']:.0f}% "
+          f"(slice median {100 * eff['ratio_median']:.0f}%); plain loop: {plain_flops / 1e9:.2f} GFLOP per round, "
+          f"{100 * plain_eff['ratio']:.0f}%")
+    return {"update_flops": flops, "updates_per_s": rates["ours"]["best"] / flops, "matmul_peak_flops": peak,
+            "efficiency": eff["ratio"], "efficiency_median": eff["ratio_median"],
+            "plain_rounds_per_s": rates["plain"]["best"] / plain_flops, "plain_update_flops": plain_flops,
+            "plain_efficiency": plain_eff["ratio"]}
 
 
 def replay_bytes_ratio() -> dict:
@@ -214,7 +237,8 @@ def machine() -> dict:
 def main(argv: list[str]) -> int:
     p = ArgParser(prog="fle bench train", description=__doc__)
     p.add_argument("--json", help="write the results here")
-    p.add_argument("--seconds", type=float, default=4.0, help="timing per measurement (items 1, 3, 5)")
+    p.add_argument("--seconds", type=float, default=4.0,
+                   help="timing per measurement (items 1, 3, 5; items 1 and 3 share 3x this over their sides)")
     p.add_argument("--threads", type=int, default=1, help="torch threads on both sides (default 1)")
     p.add_argument("--benchmarl-budget", type=float, default=180.0, help="seconds per BenchMARL run")
     p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")

@@ -37,7 +37,7 @@ class _GroupedMLPFn(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx, h, own_delta, flat, net):
-        weights, biases = net.split(flat)
+        weights, biases = net.param_views(flat)
         last = len(weights) - 1
         inputs = []  # each layer's input: the data, then every hidden activation's output
         for k, (w, b) in enumerate(zip(weights, biases)):
@@ -61,7 +61,7 @@ class _GroupedMLPFn(torch.autograd.Function):
         net = ctx.net
         flat, own_delta, out, *inputs = ctx.saved_tensors
         need_h, need_delta, need_w = ctx.needs_input_grad[:3]
-        weights, biases = net.split(flat)
+        weights, biases = net.param_views(flat)
         grad_flat = torch.empty_like(flat) if need_w else None
         g_w, g_b = net.split(grad_flat) if need_w else (None, None)
         act_backward = _ACT_BACKWARD[net.activation]
@@ -74,7 +74,10 @@ class _GroupedMLPFn(torch.autograd.Function):
                 torch.bmm(inputs[k].transpose(1, 2), g, out=g_w[k])
                 torch.sum(g, 1, keepdim=True, out=g_b[k])
             if k > 0:
-                g = act_backward(torch.bmm(g, weights[k].transpose(1, 2)), inputs[k])
+                w_t = weights[k].transpose(1, 2)
+                # a one-unit layer (the critics' Q head): an outer product, which BLAS runs
+                # several times slower as a matmul with an inner dimension of 1
+                g = act_backward(g * w_t if w_t.shape[1] == 1 else torch.bmm(g, w_t), inputs[k])
                 continue
             if own_delta is not None:
                 if need_delta:
@@ -98,6 +101,7 @@ class GroupedMLP(nn.Module):
         self.shapes = [s for i, o in zip(sizes[:-1], sizes[1:]) for s in ((n_groups, i, o), (n_groups, 1, o))]
         self.numels = [math.prod(s) for s in self.shapes]
         self.flat = nn.Parameter(torch.zeros(sum(self.numels)))
+        self._views = None
         with torch.no_grad():
             for (w, b), (fan_in, _) in zip(zip(*self.split(self.flat)), zip(sizes[:-1], sizes[1:])):
                 if init == "normal":
@@ -115,6 +119,15 @@ class GroupedMLP(nn.Module):
         parts = flat.split(self.numels)
         views = [p.view(s) for p, s in zip(parts, self.shapes)]
         return views[0::2], views[1::2]
+
+    def param_views(self, flat: torch.Tensor):
+        """:meth:`split` of the parameter, kept while its storage stays the same: the views see
+        every in-place update (optimiser steps, Eq. 10, loading), and building them afresh
+        for every pass would be a dozen calls per network."""
+        key = (flat.data_ptr(), flat.device)
+        if self._views is None or self._views[0] != key:
+            self._views = (key, self.split(flat.detach()))
+        return self._views[1]
 
     @property
     def weights(self) -> list[torch.Tensor]:

@@ -184,10 +184,14 @@ def vs_benchmarl(budget_s: float, threads: int | None) -> dict:
 
 
 def step_time_by_n(seconds: float) -> dict:
+    """Seconds per training step (one env step and one update, FLE at the ``cpu`` sizes) for
+    N = 2, 5, 10, 20, with the matmul FLOP of one update: MADDPG's N centralised critics each
+    read all N observations and actions, so that work grows as N^2 whatever the implementation;
+    the time per FLOP says how well the fixed costs are amortised."""
     from fle.envs.registry import env_names
 
     env_name = "waterworld" if "waterworld" in env_names() else "turnplate"
-    out = {}
+    out, flops = {}, {}
     for n in (2, 5, 10, 20):
         cfg = build_config({"env": env_name, "agents": n, "algo": "fle", "n_envs": 1, "update_every": 1,
                             "updates_per_round": 1, "learning_starts": 0, "steps": 10**9, **CPU_SIZES,
@@ -197,6 +201,7 @@ def step_time_by_n(seconds: float) -> dict:
         obs = env.reset(seed=cfg.seed)
         for _ in range(cfg.batch_size):
             obs = loop.iterate(obs)
+        flops[n] = update_flops(loop.learner, loop.buffer.sample(cfg.batch_size, loop.rng, torch.device("cpu")))
         best, deadline = math.inf, time.perf_counter() + seconds
         while time.perf_counter() < deadline:
             t = time.perf_counter()
@@ -205,8 +210,9 @@ def step_time_by_n(seconds: float) -> dict:
             best = min(best, (time.perf_counter() - t) / 10)
         env.close()
         out[n] = best
-        print(f"[5] {env_name}, {n} agents (fle, cpu sizes): {1000 * best:.2f} ms per training step")
-    return out
+        print(f"[5] {env_name}, {n} agents (fle, cpu sizes): {1000 * best:.2f} ms per training step, "
+              f"{flops[n] / 1e6:.0f} MFLOP per update ({flops[n] / best / 1e9:.1f} GFLOP/s)")
+    return {"seconds": out, "update_flops": flops}
 
 
 def collection_rates(seconds: float) -> dict:
@@ -257,7 +263,9 @@ def main(argv: list[str]) -> int:
     mem = replay_bytes_ratio()
     result["replay"] = mem
     result["replay_bytes_ratio"] = mem["ratio"]
-    result["step_time_by_n"] = step_time_by_n(args.seconds)
+    scaling = step_time_by_n(args.seconds)
+    result["step_time_by_n"] = scaling["seconds"]
+    result["update_flops_by_n"] = scaling["update_flops"]
     result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
     if not args.skip_benchmarl:
         bm = vs_benchmarl(args.benchmarl_budget, args.threads)

@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import json
-import math
 import os
 import platform
 import time
@@ -167,19 +166,28 @@ def trainer_rates(settings: dict, iterations: int, env_preset: str = "default") 
             "wall_s": wall, "iterations": iterations}
 
 
-def vs_benchmarl(budget_s: float, threads: int | None) -> dict:
+def vs_benchmarl(budget_s: float, threads: int | None, repeats: int) -> dict:
+    """Both sides in turn, ``repeats`` times (BenchMARL, ours, BenchMARL, ours, ...), keeping
+    each side's best run: a slow phase of the machine then does not decide the ratio."""
     from fle.bench import benchmarl_ref
 
     out = {}
     for name, settings in (("default", dict(benchmarl_ref.BENCHMARL_DEFAULTS)), ("paper", benchmarl_ref.paper_settings())):
-        ref = benchmarl_ref.benchmarl_rates(settings, budget_s, threads=threads)
-        used = ref["settings"]
-        ours = trainer_rates({**used, "torch_threads": threads or 0}, used["n_iters"])
+        pairs = []
+        for _ in range(repeats):
+            ref = benchmarl_ref.benchmarl_rates(settings, budget_s, threads=threads)
+            used = ref["settings"]
+            ours = trainer_rates({**used, "torch_threads": threads or 0}, used["n_iters"])
+            pairs.append({"ours": ours, "benchmarl": ref, "ratio": ours["frames_per_s"] / ref["frames_per_s"]})
+        ours = max((p["ours"] for p in pairs), key=lambda r: r["frames_per_s"])
+        ref = max((p["benchmarl"] for p in pairs), key=lambda r: r["frames_per_s"])
         ratio = ours["frames_per_s"] / ref["frames_per_s"]
-        out[name] = {"ours": ours, "benchmarl": ref, "ratio": ratio,
-                     "updates_ratio": ours["updates_per_s"] / ref["updates_per_s"]}
+        out[name] = {"ours": ours, "benchmarl": ref, "ratio": ratio, "updates_ratio": ours["updates_per_s"] / ref["updates_per_s"],
+                     "pair_ratios": [p["ratio"] for p in pairs]}
         print(f"[2] BenchMARL {name}: ours {ours['frames_per_s']:.0f} frames/s, {ours['updates_per_s']:.1f} updates/s; "
-              f"BenchMARL {ref['frames_per_s']:.0f} frames/s, {ref['updates_per_s']:.1f} updates/s: {ratio:.2f}x frames")
+              f"BenchMARL {ref['frames_per_s']:.0f} frames/s, {ref['updates_per_s']:.1f} updates/s: {ratio:.2f}x frames "
+              f"(best of {repeats} alternating runs each; run by run: "
+              f"{', '.join(f'{p:.2f}x' for p in out[name]['pair_ratios'])})")
     return out
 
 
@@ -187,31 +195,35 @@ def step_time_by_n(seconds: float) -> dict:
     """Seconds per training step (one env step and one update, FLE at the ``cpu`` sizes) for
     N = 2, 5, 10, 20, with the matmul FLOP of one update: MADDPG's N centralised critics each
     read all N observations and actions, so that work grows as N^2 whatever the implementation;
-    the time per FLOP says how well the fixed costs are amortised."""
+    the time per FLOP says how well the fixed costs are amortised. The four trainers run in
+    turn (:func:`interleaved_rates`), so that the machine's noise reaches every N alike."""
     from fle.envs.registry import env_names
 
     env_name = "waterworld" if "waterworld" in env_names() else "turnplate"
-    out, flops = {}, {}
+    loops, flops, work = {}, {}, {}
     for n in (2, 5, 10, 20):
         cfg = build_config({"env": env_name, "agents": n, "algo": "fle", "n_envs": 1, "update_every": 1,
                             "updates_per_round": 1, "learning_starts": 0, "steps": 10**9, **CPU_SIZES,
                             "commander_hidden": CPU_SIZES["critic_hidden"]})
         loop = make_loop(cfg, torch.device("cpu"))
-        env = loop.env
-        obs = env.reset(seed=cfg.seed)
-        for _ in range(cfg.batch_size):
-            obs = loop.iterate(obs)
+        state = {"obs": loop.env.reset(seed=cfg.seed)}
+        for _ in range(cfg.batch_size):  # fill the buffer to one batch
+            state["obs"] = loop.iterate(state["obs"])
         flops[n] = update_flops(loop.learner, loop.buffer.sample(cfg.batch_size, loop.rng, torch.device("cpu")))
-        best, deadline = math.inf, time.perf_counter() + seconds
-        while time.perf_counter() < deadline:
-            t = time.perf_counter()
-            for _ in range(10):
-                obs = loop.iterate(obs)
-            best = min(best, (time.perf_counter() - t) / 10)
-        env.close()
-        out[n] = best
-        print(f"[5] {env_name}, {n} agents (fle, cpu sizes): {1000 * best:.2f} ms per training step, "
-              f"{flops[n] / 1e6:.0f} MFLOP per update ({flops[n] / best / 1e9:.1f} GFLOP/s)")
+
+        def step(loop=loop, state=state):
+            state["obs"] = loop.iterate(state["obs"])
+
+        loops[n], work[n] = loop, (step, 1)
+    try:
+        rates = interleaved_rates(work, 4 * seconds)
+    finally:
+        for loop in loops.values():
+            loop.env.close()
+    out = {n: 1.0 / r["best"] for n, r in rates.items()}
+    for n in out:
+        print(f"[5] {env_name}, {n} agents (fle, cpu sizes): {1000 * out[n]:.2f} ms per training step, "
+              f"{flops[n] / 1e6:.0f} MFLOP per update ({flops[n] / out[n] / 1e9:.1f} GFLOP/s)")
     return {"seconds": out, "update_flops": flops}
 
 
@@ -247,10 +259,13 @@ def main(argv: list[str]) -> int:
                    help="timing per measurement (items 1, 3, 5; items 1 and 3 share 3x this over their sides)")
     p.add_argument("--threads", type=int, default=1, help="torch threads on both sides (default 1)")
     p.add_argument("--benchmarl-budget", type=float, default=180.0, help="seconds per BenchMARL run")
+    p.add_argument("--benchmarl-repeats", type=int, default=2,
+                   help="alternating runs of each side for item 2; the best of each counts (default 2)")
     p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
     args = p.parse_args(argv)
-    if args.seconds <= 0 or args.threads < 1 or args.benchmarl_budget <= 0:
-        raise ConfigError("fle bench train: --seconds, --threads and --benchmarl-budget must be positive")
+    if args.seconds <= 0 or args.threads < 1 or args.benchmarl_budget <= 0 or args.benchmarl_repeats < 1:
+        raise ConfigError("fle bench train: --seconds, --threads, --benchmarl-budget and --benchmarl-repeats "
+                          "must be positive")
     torch.set_num_threads(args.threads)
     tune_allocator()  # for both sides alike: they run in this process
     result = {"machine": machine(), "settings": {"threads": args.threads, "seconds": args.seconds}}
@@ -268,7 +283,7 @@ def main(argv: list[str]) -> int:
     result["update_flops_by_n"] = scaling["update_flops"]
     result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
     if not args.skip_benchmarl:
-        bm = vs_benchmarl(args.benchmarl_budget, args.threads)
+        bm = vs_benchmarl(args.benchmarl_budget, args.threads, args.benchmarl_repeats)
         result["vs_benchmarl"] = bm
         result["vs_benchmarl_ratio_default"] = bm["default"]["ratio"]
         result["vs_benchmarl_ratio_paper"] = bm["paper"]["ratio"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import os
 import shutil
 import sys
@@ -125,7 +126,8 @@ def cmd_train(args) -> int:
         write_config(run, cfg)
     row = train(cfg, run, resume=bool(args.resume))
     print(f"run folder: {run.path}")
-    if row.get("eval/return_mean") == row.get("eval/return_mean"):
+    mean = row.get("eval/return_mean")
+    if isinstance(mean, float) and not math.isnan(mean):
         print(f"final eval return: {row['eval/return_mean']:.2f} ± {row['eval/return_se']:.2f} "
               f"over {cfg.eval_episodes} episodes")
     return 0

@@ -131,6 +131,20 @@ def read_metrics(path: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+def last_metrics_row(path: Path) -> dict[str, float]:
+    """The last row of ``metrics.csv``, numbers as floats (empty cells: NaN); {} without rows."""
+    rows = read_metrics(path) if path.exists() else []
+    if not rows:
+        return {}
+    def number(v):
+        try:
+            return float(v) if v not in ("", None) else math.nan
+        except ValueError:
+            return v
+
+    return {k: number(v) for k, v in rows[-1].items()}
+
+
 def truncate_metrics(path: Path, max_env_steps: int) -> None:
     """Drop rows logged after ``max_env_steps`` (they belong to steps a resume will redo), so
     that a resumed run has no duplicated rows."""

@@ -19,8 +19,8 @@ from fle.buffer import ReplayBuffer
 from fle.config import Config, to_dict
 from fle.envs.registry import get_env_spec, resolve_settings
 from fle.system import tune_allocator
-from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, load_checkpoint, save_checkpoint,
-                      truncate_metrics)
+from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, last_metrics_row, load_checkpoint,
+                      save_checkpoint, truncate_metrics)
 
 
 class NumericalFault(RuntimeError):
@@ -148,6 +148,8 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
                     checkpoint(run, cfg, loop, obs, run.latest)
         checkpoint(run, cfg, loop, obs, run.latest)
         done = counters.env_steps >= cfg.steps
+        if not row and done:  # resumed from the final checkpoint: the last row is already logged
+            row = last_metrics_row(run.metrics)
         run.set_status(status="complete" if done else "stopped", env_steps=counters.env_steps)
         if not done:
             log(f"stopped at {counters.env_steps} env steps; resume with: fle train --resume {run.path}")

@@ -64,7 +64,9 @@ def main() -> int:
                 rows = table(run) if (run / "metrics.csv").exists() else []
                 killed_at.append(int(rows[-1]["env_steps"]) if rows else 0)
                 cmd = [sys.executable, "-m", "fle", "train", "--resume", str(run), "--no-progress"]
-            subprocess.run(cmd, check=True, capture_output=True)
+            finish = subprocess.run(cmd, capture_output=True, text=True)
+            if finish.returncode != 0:  # a failed resume is a result, with its error
+                print(f"resume failed ({env}/{algo}, seed {trial}): {finish.stderr.strip().splitlines()[-1:]}")
             a, b = table(ref), table(run)
             same = a == b
             results.append({"env": env, "algo": algo, "seed": trial, "kills": len(killed_at),

@@ -85,3 +85,31 @@ def test_worker_processes_give_the_same_batch():
     finally:
         local.close()
         workers.close()
+
+
+@pytest.mark.parametrize("preset,over", [
+    ("paper", {"max_cycles": 40}),                      # local rewards, agent id, time limits
+    ("default", {"max_cycles": 60}),                    # shared reward, falls with -10 extra
+    ("default", {"terminate_on_fall": False, "max_cycles": 50}),  # a fallen walker is removed
+])
+def test_direct_simulation_path_equals_the_parallel_env_path(preset, over):
+    # MultiWalkerVec steps PettingZoo's simulation object directly; PettingZooVec goes through
+    # the ParallelEnv. Same seeds and actions must give the same episodes, bit for bit.
+    from fle.envs.multiwalker import MultiWalkerVec, make_multiwalker
+    from fle.envs.pettingzoo_adapter import PettingZooVec
+    from fle.envs.registry import get_env_spec, resolve_settings
+
+    spec = get_env_spec("multiwalker")
+    s = resolve_settings(spec, 3, preset, over)
+    fast = MultiWalkerVec(s, 3, 3, 7)
+    slow = PettingZooVec(lambda: make_multiwalker(s, 3), 3, 7)
+    assert np.array_equal(fast.reset(seed=7), slow.reset(seed=7))
+    rng = np.random.default_rng(1)
+    ends = 0
+    for _ in range(400):
+        act = np.clip(rng.normal(0, 1.2, (3, 3, 4)), -1, 1).astype(np.float32)
+        a, b = fast.step(act), slow.step(act)
+        for field in ("obs", "reward", "terminated", "truncated", "final_obs"):
+            assert np.array_equal(getattr(a, field), getattr(b, field)), field
+        ends += int(a.terminated.sum() + a.truncated.sum())
+    assert ends > 5  # episode ends (falls and time limits) were crossed

@@ -4,6 +4,7 @@ numerical fault; random configs and command lines never give a traceback."""
 import csv
 import json
 import random
+import shutil
 import signal
 import subprocess
 import sys
@@ -181,3 +182,17 @@ def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agen
         assert not out.exists() or not (out / "run.json").exists()
     else:
         assert json.loads((out / "run.json").read_text())["status"] == "complete"
+
+
+def test_killed_after_the_final_checkpoint_resumes_to_complete(tmp_path, finished_run, capsys):
+    # SIGKILL between the last checkpoint and the status update leaves a full run marked
+    # "running": resuming it has no step left to take and must still finish cleanly.
+    run = tmp_path / "run"
+    shutil.copytree(finished_run, run)
+    status = json.loads((run / "run.json").read_text())
+    (run / "run.json").write_text(json.dumps({**status, "status": "running"}))
+    rows_before = (run / "metrics.csv").read_text()
+    assert main(["train", "--resume", str(run), "--no-progress"]) == 0
+    assert json.loads((run / "run.json").read_text())["status"] == "complete"
+    assert (run / "metrics.csv").read_text() == rows_before  # nothing redone, nothing lost
+    assert "final eval return:" in capsys.readouterr().out

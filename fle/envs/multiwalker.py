@@ -95,6 +95,36 @@ class MultiWalkerAdapter(BaseParallelWrapper):
         return self.env.state()
 
 
+class MultiWalkerVec(PettingZooVec):
+    """Multi-Walker copies stepped through PettingZoo's simulation object itself
+    (``multiwalker_base.MultiWalkerEnv``, the ``env`` inside its AEC ``raw_env``), with the same
+    calls in the same order as the ParallelEnv path makes: each walker's ``step(action, i,
+    is_last)``, then the last rewards, dones and observations. Why: the AEC-to-parallel
+    conversion, its wrappers and their per-attribute lookups were about 40% of a step here
+    (profiled); training collects millions of steps. Resets still go through the ParallelEnv,
+    and tests/test_envs.py checks that both paths give identical episodes (time limits,
+    falls and the agent id included)."""
+
+    def __init__(self, settings: MultiWalkerSettings, n_agents: int, n_envs: int, seed: int | None,
+                 first_index: int = 0):
+        super().__init__(lambda: make_multiwalker(settings, n_agents), n_envs, seed, first_index)
+        self._sims = [env.unwrapped.env for env in self.envs]
+        self._ids = np.eye(n_agents, dtype=np.float32) if settings.agent_id else None
+
+    def _step_one(self, k: int, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool]:
+        sim, n = self._sims[k], self.n_agents
+        for i in range(n):
+            sim.step(action[i], i, i == n - 1)
+        obs = np.asarray(sim.last_obs, np.float32).reshape(n, -1)
+        if self._ids is not None:
+            obs = np.concatenate([obs, self._ids], 1)
+        rew = np.asarray(sim.last_rewards, np.float64).astype(np.float32)
+        fell = any(sim.last_dones)
+        if sim.frames >= sim.max_cycles and not all(sim.last_dones):
+            return obs, rew, False, True  # the time limit: a truncation (see MultiWalkerAdapter)
+        return obs, rew, fell or sim.frames >= sim.max_cycles, False
+
+
 def make_multiwalker(settings: MultiWalkerSettings, n_agents: int) -> MultiWalkerAdapter:
     import pettingzoo
 
@@ -115,7 +145,7 @@ register_env(EnvSpec(
     name="multiwalker",
     description="PettingZoo SISL Multi-Walker (Box2D): walkers carry a package over terrain (Sec. 4.1)",
     settings=MultiWalkerSettings,
-    make_vec=lambda s, n, n_envs, seed: PettingZooVec(lambda: make_multiwalker(s, n), n_envs, seed),
+    make_vec=MultiWalkerVec,
     make_parallel=make_multiwalker,
     min_agents=2, max_agents=None,
     presets={"paper": paper_preset},

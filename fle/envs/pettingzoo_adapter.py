@@ -101,20 +101,24 @@ class PettingZooVec(VecEnv):
         term = np.zeros(e_n, bool)
         trunc = np.zeros(e_n, bool)
         final_obs = np.empty_like(self._obs)
-        for k, env in enumerate(self.envs):
-            live = list(env.agents)
+        for k in range(e_n):
             self._actions[k].append(scaled[k])
-            obs, r, te, tr, _ = env.step({a: scaled[k, i] for i, a in enumerate(self.possible_agents) if a in live})
-            final_obs[k] = self._stack(obs)
-            for i, a in enumerate(self.possible_agents):
-                rew[k, i] = r.get(a, 0.0)
-            term[k] = any(te.values())
-            trunc[k] = not term[k] and (any(tr.values()) or not env.agents)
+            final_obs[k], rew[k], term[k], trunc[k] = self._step_one(k, scaled[k])
             if term[k] or trunc[k]:
                 self._obs[k] = self._reset_one(k)
             else:
                 self._obs[k] = final_obs[k]
         return StepResult(self._obs.copy(), rew, term, trunc, final_obs)
+
+    def _step_one(self, k: int, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool]:
+        """Copy ``k`` steps with ``action`` ``[n_agents, act_dim]`` (already in its Box):
+        observation ``[n_agents, obs_dim]``, reward ``[n_agents]``, terminated, truncated."""
+        env = self.envs[k]
+        live = list(env.agents)
+        obs, r, te, tr, _ = env.step({a: action[i] for i, a in enumerate(self.possible_agents) if a in live})
+        rew = np.array([r.get(a, 0.0) for a in self.possible_agents], np.float32)
+        term = any(te.values())
+        return self._stack(obs), rew, term, not term and (any(tr.values()) or not env.agents)
 
     def state_dict(self) -> dict:
         import torch
@@ -135,7 +139,7 @@ class PettingZooVec(VecEnv):
             o = self._stack(env.reset(seed=int(self._episode_seed[k]))[0])
             self._actions[k] = [a.numpy() for a in state["actions"][k]]
             for a in self._actions[k]:  # replay the current episode
-                o = self._stack(env.step({p: a[i] for i, p in enumerate(self.possible_agents) if p in env.agents})[0])
+                o = self._step_one(k, a)[0]
             obs.append(o)
         self._obs = np.stack(obs)
 
@@ -202,6 +206,7 @@ def generic_spec(module_path: str) -> EnvSpec:
 
     return EnvSpec(
         name=f"pettingzoo:{module_path}", description=f"PettingZoo ParallelEnv from {module_path}",
-        settings=settings_cls, make_vec=lambda s, n, e, seed: PettingZooVec(lambda: make_parallel(s, n), e, seed),
+        settings=settings_cls,
+        make_vec=lambda s, n, e, seed, first_index=0: PettingZooVec(lambda: make_parallel(s, n), e, seed, first_index),
         make_parallel=make_parallel, presets={"paper": lambda n: {}},
     )

@@ -27,8 +27,10 @@ class EnvSpec:
     settings: type | None
     """Dataclass of this environment's settings, every field with a default and a docstring;
     None for a foreign environment whose keyword arguments cannot be listed (passed through)."""
-    make_vec: Callable[[Any, int, int, int | None], VecEnv]
-    """``make_vec(settings, n_agents, n_envs, seed)`` -> a batched env."""
+    make_vec: Callable[..., VecEnv]
+    """``make_vec(settings, n_agents, n_envs, seed)`` -> a batched env. Foreign (not
+    ``vectorised``) envs also take ``first_index``: the batch is copies ``first_index...`` of a
+    larger one, as a worker process holds (``fle/envs/subproc.py``)."""
     make_parallel: Callable[[Any, int], Any]
     """``make_parallel(settings, n_agents)`` -> a PettingZoo ``ParallelEnv``."""
     min_agents: int = 1

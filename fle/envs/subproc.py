@@ -19,12 +19,11 @@ from fle.envs.base import StepResult, VecEnv
 
 def _worker(conn, env_name: str, settings: dict, n_agents: int, n_envs: int, seed, first_index: int):
     from fle.config import coerce_fields
-    from fle.envs.pettingzoo_adapter import PettingZooVec
     from fle.envs.registry import get_env_spec
 
     spec = get_env_spec(env_name)
     s = settings if spec.settings is None else coerce_fields(spec.settings, settings)
-    vec = PettingZooVec(lambda: spec.make_parallel(s, n_agents), n_envs, seed, first_index)
+    vec = spec.make_vec(s, n_agents, n_envs, seed, first_index=first_index)
     conn.send((vec.obs_dim, vec.act_dim, vec.possible_agents))
     while True:
         cmd, arg = conn.recv()

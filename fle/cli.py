@@ -128,7 +128,7 @@ def cmd_train(args) -> int:
     print(f"run folder: {run.path}")
     mean = row.get("eval/return_mean")
     if isinstance(mean, float) and not math.isnan(mean):
-        print(f"final eval return: {row['eval/return_mean']:.2f} ± {row['eval/return_se']:.2f} "
+        print(f"final eval return: {mean:.2f} ± {row['eval/return_se']:.2f} "
               f"over {cfg.eval_episodes} episodes")
     return 0
 

@@ -14,35 +14,29 @@ most without a compiler.
 from __future__ import annotations
 
 import argparse
-import math
 
 import torch
 
 from fle.bench.plain_loop import PlainMaddpg
 from fle.bench.train_bench import ACT_DIM, CPU_SIZES, OBS_DIM, interleaved_rates, slice_ratio
+from fle.nets import GroupedMLP
 from fle.system import tune_allocator
 
 relu_backward = torch.ops.aten.threshold_backward.grad_input
 
 
 class FlatNet:
-    """G stacked MLPs in one flat buffer, with its gradient and Adam moments."""
+    """G stacked MLPs in one flat buffer (the layout and initialisation of the trainer's
+    :class:`~fle.nets.GroupedMLP`), with its gradient, Adam moments and target copy."""
 
     def __init__(self, groups: int, sizes: list[int]):
-        self.shapes = [s for i, o in zip(sizes[:-1], sizes[1:]) for s in ((groups, i, o), (groups, 1, o))]
-        numel = [math.prod(s) for s in self.shapes]
-        self.flat, self.grad = torch.zeros(sum(numel)), torch.zeros(sum(numel))
-        self.m, self.v, self.step = torch.zeros(sum(numel)), torch.zeros(sum(numel)), torch.zeros(())
-        self.w, self.b = self.views(self.flat)
-        self.gw, self.gb = self.views(self.grad)
-        for w in self.w:
-            w.normal_(0.0, 1.0 / math.sqrt(w.shape[1]))
-        self.target = self.flat.clone()
-        self.tw, self.tb = self.views(self.target)
-
-    def views(self, flat):
-        parts = [p.view(s) for p, s in zip(flat.split([math.prod(s) for s in self.shapes]), self.shapes)]
-        return parts[0::2], parts[1::2]
+        layout = GroupedMLP(groups, sizes[0], tuple(sizes[1:-1]), sizes[-1])
+        self.flat = layout.flat.detach()
+        self.grad, self.m, self.v = (torch.zeros_like(self.flat) for _ in range(3))
+        self.step, self.target = torch.zeros(()), self.flat.clone()
+        self.w, self.b = layout.split(self.flat)
+        self.gw, self.gb = layout.split(self.grad)
+        self.tw, self.tb = layout.split(self.target)
 
     def adam(self):
         torch._fused_adam_([self.flat], [self.grad], [self.m], [self.v], [], [self.step], lr=1e-3, beta1=0.9,

@@ -15,7 +15,8 @@ obvious baseline on the same machine, in the same run:
 The data are random tensors of the right shapes, drawn once before timing: there is no
 environment and no replay buffer, so the rate measures the update arithmetic and framework
 overhead only. :func:`count_update_flops` gives the matmul work of one round so that the rate can
-be turned into FLOP/s and set against :func:`matmul_peak_flops`, this machine's float32 peak.
+be turned into FLOP/s and set against :func:`matmul_step`, a large float32 matmul whose rate is
+this machine's peak.
 
 Nothing here imports the rest of ``fle``: the reference must not share code with the side it is
 compared against.
@@ -24,14 +25,12 @@ compared against.
 from __future__ import annotations
 
 import copy
-import time
 from collections.abc import Sequence
-from contextlib import contextmanager
 
 import torch
 from torch import nn
 
-__all__ = ["PlainMaddpg", "plain_loop_rounds_per_s", "count_update_flops", "matmul_peak_flops", "matmul_step"]
+__all__ = ["PlainMaddpg", "count_update_flops", "matmul_step"]
 
 # Values of a usual MADDPG set-up; they do not change the amount of work, only the numbers.
 _GAMMA = 0.95
@@ -71,7 +70,8 @@ def _check_sizes(n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_
 
 
 class PlainMaddpg:
-    """The networks, optimisers and one fixed random batch of the plain loop."""
+    """The networks, optimisers and one fixed random batch of the plain loop; ``update_round``
+    is one timed unit."""
 
     def __init__(self, n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_size, seed=0):
         gen = torch.Generator().manual_seed(seed)
@@ -133,63 +133,6 @@ class PlainMaddpg:
                     tp.mul_(1.0 - _TAU).add_(p, alpha=_TAU)
 
 
-@contextmanager
-def _torch_threads(threads: int | None):
-    """Run with ``threads`` intra-op threads (None: leave torch's setting), restoring it after."""
-    if threads is None:
-        yield
-        return
-    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
-        raise ValueError(f"threads: expected a positive integer or None, got {threads!r}")
-    before = torch.get_num_threads()
-    torch.set_num_threads(threads)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(before)
-
-
-def plain_loop_rounds_per_s(
-    n_agents: int,
-    obs_dim: int,
-    act_dim: int,
-    actor_hidden: Sequence[int],
-    critic_hidden: Sequence[int],
-    batch_size: int,
-    seconds: float = 5.0,
-    threads: int | None = None,
-) -> float:
-    """Update rounds per second of the plain per-agent MADDPG loop, on CPU, float32.
-
-    One round updates every agent's critic and actor once and then all target networks (see the
-    module docstring). Before timing, a warm-up of at least 3 rounds and about 10% of
-    ``seconds`` lets the allocator and oneDNN/BLAS settle; then whole rounds are run until
-    ``seconds`` of wall time have passed, and the rate is rounds / elapsed time. ``threads``
-    sets torch's intra-op thread count for the measurement only (None: keep the current one).
-    """
-    _check_sizes(n_agents, obs_dim, act_dim, actor_hidden, critic_hidden, batch_size)
-    if not seconds > 0:
-        raise ValueError(f"seconds: expected a positive number, got {seconds!r}")
-    with _torch_threads(threads):
-        model = PlainMaddpg(n_agents, obs_dim, act_dim, tuple(actor_hidden), tuple(critic_hidden),
-                             batch_size)
-        warm_until = time.perf_counter() + 0.1 * seconds
-        done = 0
-        while done < 3 or time.perf_counter() < warm_until:
-            model.update_round()
-            done += 1
-        rounds = 0
-        start = time.perf_counter()
-        end = start + seconds
-        while True:
-            model.update_round()
-            rounds += 1
-            now = time.perf_counter()
-            if now >= end:
-                break
-        return rounds / (now - start)
-
-
 def _layer_flops(sizes: Sequence[int], batch: int) -> list[int]:
     """Forward matmul FLOP of each ``Linear`` layer of an MLP with these sizes: 2 * B * in * out."""
     return [2 * batch * sizes[k] * sizes[k + 1] for k in range(len(sizes) - 1)]
@@ -203,7 +146,7 @@ def count_update_flops(
     critic_hidden: Sequence[int],
     batch_size: int,
 ) -> int:
-    """FLOP of every matmul in one update round of :func:`plain_loop_rounds_per_s`.
+    """FLOP of every matmul in one :meth:`PlainMaddpg.update_round`.
 
     Counting rule (matmuls only; bias adds, activations, losses, ``cat``, Adam and the Polyak
     updates are elementwise and not counted):
@@ -246,43 +189,10 @@ def count_update_flops(
 
 def matmul_step(size: int = 2048):
     """A callable doing one float32 ``size x size`` product into a preallocated output, and its
-    FLOP count: the unit of :func:`matmul_peak_flops`, for benchmarks that interleave it with
-    other work."""
+    FLOP count: this machine's float32 peak is the best rate of this step, measured interleaved
+    with the work it is compared against (``fle bench train``)."""
     gen = torch.Generator().manual_seed(0)
     a = torch.randn(size, size, generator=gen)
     b = torch.randn(size, size, generator=gen)
     out = torch.empty(size, size)
     return (lambda: torch.mm(a, b, out=out)), 2.0 * size**3
-
-
-def matmul_peak_flops(size: int = 2048, seconds: float = 2.0) -> float:
-    """This machine's float32 matmul rate with torch, FLOP/s: the best of several timed repeats.
-
-    Square ``size x size`` matrices, ``2 * size**3`` FLOP per product, written into a
-    preallocated output so allocation is not timed. One untimed product warms BLAS up; then
-    ``seconds`` are split over 5 repeats, each timing as many back-to-back products as fit in
-    its share (at least one), and the fastest repeat is reported, as peak rates are: slower
-    repeats are other processes or frequency changes, not the machine's ability.
-    Uses torch's current thread setting.
-    """
-    if not isinstance(size, int) or isinstance(size, bool) or size < 1:
-        raise ValueError(f"size: expected a positive integer, got {size!r}")
-    if not seconds > 0:
-        raise ValueError(f"seconds: expected a positive number, got {seconds!r}")
-    gen = torch.Generator().manual_seed(0)
-    a = torch.randn(size, size, generator=gen)
-    b = torch.randn(size, size, generator=gen)
-    out = torch.empty(size, size)
-    t0 = time.perf_counter()
-    torch.mm(a, b, out=out)
-    one = max(time.perf_counter() - t0, 1e-9)
-    repeats = 5
-    per_repeat = max(1, int(seconds / repeats / one))
-    flop = 2.0 * size**3
-    best = 0.0
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        for _ in range(per_repeat):
-            torch.mm(a, b, out=out)
-        best = max(best, per_repeat * flop / (time.perf_counter() - t0))
-    return best

@@ -102,7 +102,7 @@ class MultiWalkerVec(PettingZooVec):
     is_last)``, then the last rewards, dones and observations. Why: the AEC-to-parallel
     conversion, its wrappers and their per-attribute lookups were about 40% of a step here
     (profiled); training collects millions of steps. Resets still go through the ParallelEnv,
-    and tests/test_envs.py checks that both paths give identical episodes (time limits,
+    and tests/test_multiwalker.py checks that both paths give identical episodes (time limits,
     falls and the agent id included)."""
 
     def __init__(self, settings: MultiWalkerSettings, n_agents: int, n_envs: int, seed: int | None,
@@ -119,10 +119,9 @@ class MultiWalkerVec(PettingZooVec):
         if self._ids is not None:
             obs = np.concatenate([obs, self._ids], 1)
         rew = np.asarray(sim.last_rewards, np.float64).astype(np.float32)
-        fell = any(sim.last_dones)
         if sim.frames >= sim.max_cycles and not all(sim.last_dones):
             return obs, rew, False, True  # the time limit: a truncation (see MultiWalkerAdapter)
-        return obs, rew, fell or sim.frames >= sim.max_cycles, False
+        return obs, rew, any(sim.last_dones), False
 
 
 def make_multiwalker(settings: MultiWalkerSettings, n_agents: int) -> MultiWalkerAdapter:

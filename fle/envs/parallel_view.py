@@ -77,3 +77,11 @@ class VecEnvParallelView(ParallelEnv):
 
     def close(self):
         self._vec.close()
+
+
+def parallel_view_of(vec_cls):
+    """The ``make_parallel`` of a registry entry whose batch is ``vec_cls(settings, n_agents,
+    n_envs, seed)``: a view of a batch of one, so that the ParallelEnv and the trainer share one
+    implementation of the dynamics."""
+    return lambda settings, n_agents: VecEnvParallelView(lambda seed: vec_cls(settings, n_agents, 1, seed),
+                                                         render_mode="rgb_array")

@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw
 from fle.config import F
 from fle.envs.base import StepResult
 from fle.envs.seeded import SeededGame, draw_uniform, first_episode_stats, spawn_env_rngs
-from fle.envs.parallel_view import VecEnvParallelView
+from fle.envs.parallel_view import parallel_view_of
 from fle.envs.registry import EnvError, EnvSpec, register_env
 
 SCALING_AGENTS = (2, 5, 10, 20, 50)
@@ -252,9 +252,8 @@ register_env(EnvSpec(
     description="Figure 1a: N agents push a disc with static friction; reward = its angular "
                 "speed; clockwise and anticlockwise are both optimal.",
     settings=TurnplateSettings,
-    make_vec=lambda settings, n_agents, n_envs, seed: Turnplate(settings, n_agents, n_envs, seed),
-    make_parallel=lambda settings, n_agents: VecEnvParallelView(
-        lambda seed: Turnplate(settings, n_agents, 1, seed), render_mode="rgb_array"),
+    make_vec=Turnplate,
+    make_parallel=parallel_view_of(Turnplate),
     min_agents=2,
     presets={
         # The defaults are the canonical game at every N: a fixed kappa is what makes joint

@@ -22,7 +22,7 @@ from PIL import Image, ImageDraw
 
 from fle.config import F
 from fle.envs.base import StepResult
-from fle.envs.parallel_view import VecEnvParallelView
+from fle.envs.parallel_view import parallel_view_of
 from fle.envs.registry import EnvError, EnvSpec, register_env
 from fle.envs.seeded import SeededGame, draw_uniform, first_episode_stats, spawn_env_rngs
 
@@ -244,9 +244,8 @@ register_env(EnvSpec(
     description="Figure 1b: pairs of cars drive head-on; each pair passes only if both swerve to "
                 "their own left or both to their own right. n_agents = 2 per pair.",
     settings=TwoCarsSettings,
-    make_vec=lambda settings, n_agents, n_envs, seed: TwoCars(settings, n_agents, n_envs, seed),
-    make_parallel=lambda settings, n_agents: VecEnvParallelView(
-        lambda seed: TwoCars(settings, n_agents, 1, seed), render_mode="rgb_array"),
+    make_vec=TwoCars,
+    make_parallel=parallel_view_of(TwoCars),
     min_agents=2,
     agents_multiple_of=2,
     # The defaults are the canonical game; more pairs change only how many must agree.

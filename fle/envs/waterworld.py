@@ -26,7 +26,7 @@ import numpy as np
 
 from fle.config import F
 from fle.envs.base import StepResult, VecEnv
-from fle.envs.parallel_view import VecEnvParallelView
+from fle.envs.parallel_view import parallel_view_of
 from fle.envs.registry import EnvError, EnvSpec, register_env
 
 
@@ -448,21 +448,12 @@ class WaterworldVec(VecEnv):
         frame[r[inside], c[inside]] = (170, 170, 200)
 
 
-def _make_vec(settings: WaterworldSettings, n_agents: int, n_envs: int, seed) -> WaterworldVec:
-    return WaterworldVec(settings, n_agents, n_envs=n_envs, seed=seed)
-
-
-def _make_parallel(settings: WaterworldSettings, n_agents: int) -> VecEnvParallelView:
-    return VecEnvParallelView(lambda seed: WaterworldVec(settings, n_agents, n_envs=1, seed=seed),
-                              render_mode="rgb_array")
-
-
 register_env(EnvSpec(
     name="waterworld",
     description="Pursuers must catch food together and avoid poison (SISL Waterworld, the paper's variant).",
     settings=WaterworldSettings,
-    make_vec=_make_vec,
-    make_parallel=_make_parallel,
+    make_vec=WaterworldVec,
+    make_parallel=parallel_view_of(WaterworldVec),
     min_agents=1,
     max_agents=None,
     presets={

@@ -12,7 +12,8 @@
 #   env steps     30,000 per run (30 Waterworld episodes of 1,000 steps; Multi-Walker episodes
 #                 end at a fall or after 300 steps); the paper trains "until convergence"
 #   updates       ~1,800 per run (4 every 8 iterations of the 8 env copies, after 1,000 steps)
-#   evaluation    every 6,000 steps, 10 episodes (the final one is the table's)
+#   evaluation    every 5,000 steps, 10 episodes (the final one is the table's; the ones before
+#                 it are the pilot's and Figure 4's points)
 #   wall time     ~97 min on 2 workers (estimated, not yet run)
 #   machine       the 2-core x86_64 development machine (Intel Xeon, KVM guest), one torch
 #                 thread per run
@@ -24,14 +25,14 @@
 # (PS-DDPG is cheaper, FLE w/o sharing costs as FLE):
 #   Waterworld   N = 2: 1,140   N = 5: 440   N = 10: 175
 #   Multi-Walker N = 2:   570   N = 3: 455   N = 4:  395
-# 20 runs per setting x 30,000 steps at these rates = 9,200 CPU-s, plus 120 x (5 + 5 evaluations
-# x ~3 s) = 2,400 CPU-s: 11,600 CPU-s, 97 min on 2 cores. The timing ran beside a background
+# 20 runs per setting x 30,000 steps at these rates = 9,200 CPU-s, plus 120 x (5 + 6 evaluations
+# x ~3 s) = 2,760 CPU-s: 11,960 CPU-s, 100 min on 2 cores. The timing ran beside a background
 # sweep (load average 6-8 on 2 cores), where wall time was about twice the CPU time: on a
 # machine shared like that, expect up to twice as long. The settings run from the cheapest to
 # the dearest, so an interrupted sweep (the same command continues it) has whole settings done.
 
 steps: 30000
-eval_every: 6000
+eval_every: 5000
 eval_episodes: 10
 log_every: 1000
 checkpoint_every: 10000

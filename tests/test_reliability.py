@@ -52,6 +52,20 @@ sys.exit(main(sys.argv[2:]))
 """
 
 
+@pytest.mark.parametrize("algo", ["maddpg", "fle"])
+def test_a_shorter_run_is_the_start_of_a_longer_one(tmp_path, algo):
+    """Nothing in training reads the step budget and an evaluation leaves the training RNG alone,
+    so the evaluation at step b of a long run is the final evaluation of a b-step run: what the
+    experiments' pilot reads off one run per seed (docs/experiments.md)."""
+    short, long = tmp_path / "short", tmp_path / "long"
+    subprocess.run(cmd(short, "turnplate", algo, 600), check=True, capture_output=True)
+    subprocess.run(cmd(long, "turnplate", algo, 1200), check=True, capture_output=True)
+    a = table(short)
+    b = [r for r in table(long) if int(r["env_steps"]) <= 600]
+    assert sum(1 for r in a if r["eval/return_mean"]) >= 5  # evaluations were compared
+    assert a == b
+
+
 @pytest.mark.parametrize("env,algo,steps,kill_at", [("multiwalker", "fle", 300, 160),
                                                     ("turnplate", "maddpg", 1500, 700)])
 def test_sigkill_then_resume_equals_uninterrupted(tmp_path, env, algo, steps, kill_at):

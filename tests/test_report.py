@@ -65,8 +65,18 @@ def test_paper_budget_specs_take_the_paper_preset_and_budget(tmp_path):
 def test_cpu_specs_give_one_budget_per_environment(tmp_path):
     steps = {(c.env, c.agents): c.steps for _, c in expand("table1.yaml", tmp_path)}
     assert set(steps.values()) == {30_000}  # the same at every N: the scaling plot compares like with like
-    steps = {(c.env, c.agents): c.steps for _, c in expand("figure4.yaml", tmp_path)}
-    assert steps == {("waterworld", 5): 100_000, ("multiwalker", 2): 120_000}
+
+
+def test_figure4_runs_are_table1_runs(tmp_path):
+    """Figure 4's curves come from Table 1's runs of its two settings: same folders, same configs."""
+    from fle.config import to_dict
+
+    def runs(name):
+        return {(r.point, r.algo, r.seed): to_dict(c) for r, c in expand(name, tmp_path / name)}
+
+    figure4, table1 = runs("figure4.yaml"), runs("table1.yaml")
+    assert len(figure4) == 40 and set(figure4) <= set(table1)
+    assert all(figure4[k] == table1[k] for k in figure4)
 
 
 # -- fle report on hand-made run folders --------------------------------------------------------

@@ -2,7 +2,7 @@
 
     fle report SWEEP_OR_RUN_DIRS... [--out DIR] [--baseline ALGO_OR_ARM] [--paper-table]
                [--metric eval/return_mean] [--x env_steps] [--final metrics|eval]
-               [--stats eval/turned,eval/passed]
+               [--stats eval/turned,eval/passed] [--onset ALGO_OR_ARM]
 
 Every folder given is searched for run folders (those holding a ``config.yaml``); each run is
 read from its ``config.yaml``, ``run.json``, ``metrics.csv`` and, with ``--final eval``, its
@@ -29,7 +29,12 @@ Writes to ``--out`` (default: the first folder given):
 - ``curves_explore_action_std.png`` and, for FLE runs, ``curves_fle_z_spread.png``;
 - ``scaling.png``: the final metric against N, one line per arm, where an env has several N;
 - with ``--paper-table``: ``table1.md`` and ``table1.csv``, the paper's Table 1 beside ours
-  (``fle/paper_results.yaml``), with Welch's t of FLE against each other algorithm.
+  (``fle/paper_results.yaml``), with Welch's t of FLE against each other algorithm;
+- with ``--onset ARM``: ``onset.md`` and ``onset.csv``, where that arm starts to learn in each
+  setting: at every evaluation step after the first, the metric over the seeds that reached it,
+  Welch's t-test against the first evaluation, and the smallest step with a higher mean and
+  p < 0.05 (the evaluation at step b of a run is the final one of a b-step run: training never
+  reads the budget, so this is the smallest budget that learns).
 """
 
 from __future__ import annotations
@@ -84,6 +89,9 @@ def build_parser() -> ArgParser:
                    help="final values from the last evaluation in metrics.csv, or from eval.json (`fle eval`)")
     p.add_argument("--stats", default=DEFAULT_STATS,
                    help="success stats to tabulate where runs have them (comma-separated columns)")
+    p.add_argument("--onset", metavar="ALGO_OR_ARM",
+                   help="also write onset.md / onset.csv: per setting, the first evaluation step at which "
+                        "this arm's metric is above its first evaluation (Welch's t-test, p < 0.05)")
     p.add_argument("--failure-modes", default=DEFAULT_FAILURE_MODES,
                    help="modes that are failures, left out of the within-run split (comma-separated)")
     return p
@@ -685,6 +693,46 @@ def plot_all(groups: list[Group], group_rows: list[dict], out: Path, x_name: str
 
 
 # -- the command --------------------------------------------------------------------------------
+# -- where an arm starts to learn ----------------------------------------------------------------
+ONSET_P = 0.05
+
+
+def onset(groups: list[Group], arm: str, metric: str, x_name: str) -> tuple[str, list[dict]]:
+    """Per setting, ``arm``'s metric at each evaluation step after the first against the first
+    (Welch's t over the complete seeds), and the smallest step with a higher mean and p < 0.05."""
+    rows, lines = [], [f"# Where `{arm}` starts to learn: `{metric}` at each evaluation against the first",
+                       "", f"Welch's two-sided t-test over the seeds; onset: the first step with a higher "
+                           f"mean and p < {ONSET_P}.", ""]
+    for g in (g for g in groups if g.arm == arm):
+        curves = [dict(zip(*curve(r, x_name, metric))) for r in g.complete]
+        steps = sorted({x for c in curves for x in c})
+        label = setting_label(*g.setting)
+        if len(steps) < 2:
+            lines += [f"## {label}", "", "fewer than two evaluations: no onset to find", ""]
+            continue
+        first = [c.get(steps[0], math.nan) for c in curves]
+        f_mean, f_se = mean_se(first)
+        found = None
+        lines += [f"## {label}", "", f"first evaluation ({x_name} {steps[0]:.0f}): {fmt(f_mean, f_se)}, "
+                  f"{len(finite(first))} seeds", "", f"| {x_name} | seeds | {metric} | t | dof | p | above the first |",
+                  "| --- | --- | --- | --- | --- | --- | --- |"]
+        for x in steps[1:]:
+            values = [c.get(x, math.nan) for c in curves]
+            m, se = mean_se(values)
+            t, dof, p = welch(values, first)
+            above = not math.isnan(p) and p < ONSET_P and m > f_mean
+            found = found if found is not None or not above else x
+            rows.append({"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": arm, x_name: x,
+                         "seeds": len(finite(values)), "mean": m, "se": se, "first_mean": f_mean, "t": t,
+                         "dof": dof, "p": p, "above_first": above})
+            lines.append(f"| {x:.0f} | {len(finite(values))} | {fmt(m, se)} | {fmt_num(t)} | {fmt_num(dof, 1)} | "
+                         f"{fmt_p(p)} | {'yes' if above else 'no'} |")
+        verdict = (f"onset: {found:.0f} {x_name}" if found is not None
+                   else f"no onset within {steps[-1]:.0f} {x_name}")
+        lines += ["", verdict, ""]
+    return "\n".join(lines), rows
+
+
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     runs, missing = find_runs(args.dirs)
@@ -703,7 +751,9 @@ def main(argv: list[str]) -> int:
     arms = sorted({g.arm for g in groups})
     if args.baseline is not None and args.baseline not in arms:
         raise ConfigError(f"--baseline: '{args.baseline}' is no arm of these runs; choose one of {', '.join(arms)}")
-    if args.baseline is not None or args.paper_table:
+    if args.onset is not None and args.onset not in arms:
+        raise ConfigError(f"--onset: '{args.onset}' is no arm of these runs; choose one of {', '.join(arms)}")
+    if args.baseline is not None or args.paper_table or args.onset is not None:
         from fle.versions import require
 
         require("scipy", "fle report's Welch's t-test")
@@ -727,6 +777,11 @@ def main(argv: list[str]) -> int:
         write_csv(out / "table1.csv", rows)
         written += ["table1.md", "table1.csv"]
         table += "\n" + text
+    if args.onset is not None:
+        text, rows = onset(groups, args.onset, args.metric, args.x)
+        (out / "onset.md").write_text(text, encoding="utf-8")
+        write_csv(out / "onset.csv", rows)
+        written += ["onset.md", "onset.csv"]
     figures = plot_all(groups, group_rows, out, args.x, args.metric)
     print(table, end="")
     print(f"wrote {', '.join(written)} and {len(figures)} figure(s) in {out}")

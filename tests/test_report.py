@@ -258,8 +258,37 @@ def test_paper_results_transcribe_table1():
 @pytest.mark.parametrize("args,names", [
     (["--baseline", "nope"], "--baseline: 'nope' is no arm"),
     (["--baseline", "fle,others_actions=batch"], "--baseline"),
+    (["--onset", "nope"], "--onset: 'nope' is no arm"),
 ])
 def test_report_bad_baseline_is_one_line_exit_2(sweep, tmp_path, capsys, args, names):
     assert main(["report", str(sweep), "--out", str(tmp_path / "out"), *args]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "Traceback" not in err and names in err
+
+
+def test_onset_finds_the_first_evaluation_above_the_first_by_hand(tmp_path):
+    """Three seeds evaluated at 10, 20 and 30 env steps: [1, 2, 3], then [1.5, 2.5, 3.5] (higher,
+    t = 0.61, not significant), then [4, 5, 6] (t = 3.67, 4 dof, p = 0.0213): the onset is 30."""
+    root = tmp_path / "sweep"
+    for seed in range(3):
+        run = write_run(root, "env=waterworld,agents=2", "maddpg", seed, 0.0, "waterworld", 2)
+        with open(run / "metrics.csv", "w", newline="") as fh:
+            csv.writer(fh).writerows([["env_steps", "eval/return_mean", "explore/action_std"],
+                                      [10, 1 + seed, 0.3], [15, "", 0.3], [20, 1.5 + seed, 0.3], [30, 4 + seed, 0.3]])
+        # a second setting that never rises: no onset
+        run = write_run(root, "env=waterworld,agents=5", "maddpg", seed, 0.0, "waterworld", 5)
+        with open(run / "metrics.csv", "w", newline="") as fh:
+            csv.writer(fh).writerows([["env_steps", "eval/return_mean", "explore/action_std"],
+                                      [10, 3 - seed, 0.3], [20, 1 + seed, 0.3]])
+    out = tmp_path / "out"
+    assert main(["report", str(root), "--out", str(out), "--onset", "maddpg"]) == 0
+    with open(out / "onset.csv", newline="") as fh:
+        rows = {(int(r["agents"]), float(r["env_steps"])): r for r in csv.DictReader(fh)}
+    assert set(rows) == {(2, 20.0), (2, 30.0), (5, 20.0)}  # every evaluation after the first
+    assert float(rows[2, 20.0]["t"]) == pytest.approx(0.5 / math.sqrt(2 / 3)) and rows[2, 20.0]["above_first"] == "False"
+    t = 3.0 / math.sqrt(2.0 / 3.0)
+    assert (float(rows[2, 30.0]["t"]), float(rows[2, 30.0]["dof"]), float(rows[2, 30.0]["p"])) == pytest.approx(
+        (t, 4.0, 0.02131), abs=1e-5)
+    assert rows[2, 30.0]["above_first"] == "True" and rows[5, 20.0]["above_first"] == "False"
+    text = (out / "onset.md").read_text()
+    assert "onset: 30 env_steps" in text and "no onset within 20 env_steps" in text

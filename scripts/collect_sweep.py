@@ -1,0 +1,94 @@
+"""Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json and
+resolved config.yaml (no checkpoints, replay data or TensorBoard files), the sweep's sweep.json,
+and a provenance.json (commit, machine, releases, wall time). Absolute paths become paths
+relative to the sweep folder's parent, so that nothing names the machine it ran on.
+
+    python scripts/collect_sweep.py runs/table1 results/table1 --commit 433be83
+    python scripts/collect_sweep.py runs/table1 results/figure4 --commit 433be83 \\
+        --points env=waterworld,agents=5 env=multiwalker,agents=2
+
+Run it after `fle report SWEEP_DIR --out RESULTS_DIR`, which writes the tables and plots.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import shutil
+import sys
+from importlib import metadata
+from pathlib import Path
+
+import yaml
+
+PER_RUN = ("metrics.csv", "run.json", "config.yaml")
+
+
+def relative(text: str, root: Path) -> str:
+    """``text`` with the sweep folder's absolute parent removed (``/x/runs/t1/p`` -> ``runs/t1/p``)."""
+    return text.replace(str(root.parent.resolve()) + "/", "")
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
+def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
+    import os
+
+    versions = {}
+    for pkg in ("torch", "numpy", "ray", "pettingzoo", "gymnasium"):
+        try:
+            versions[pkg] = metadata.version(pkg)
+        except metadata.PackageNotFoundError:
+            versions[pkg] = None
+    return {"commit": commit, "started": sweep.get("started"), "sweep_wall_s": sweep.get("wall_s"),
+            "runs": len(runs), "machine": {"cpu": cpu_model(), "cpu_count": os.cpu_count(), "gpu": None,
+                                           "platform": platform.platform(), "python": platform.python_version()},
+            "versions": versions, "torch_threads_per_run": 1}
+
+
+def main(argv: list[str]) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("sweep", type=Path)
+    p.add_argument("out", type=Path)
+    p.add_argument("--commit", required=True, help="the commit of the package the runs were made with")
+    p.add_argument("--points", nargs="*", help="only these point folders (default: all)")
+    args = p.parse_args(argv)
+    index = args.sweep / "sweep.json"
+    if not index.is_file():
+        print(f"collect_sweep: {args.sweep} has no sweep.json: not a sweep folder", file=sys.stderr)
+        return 2
+    sweep = json.loads(index.read_text())
+    rows = [r for r in sweep["runs"] if not args.points or r["point"] in args.points]
+    root = args.sweep
+    for r in rows:
+        src, dst = root / r["path"], args.out / "runs" / r["path"]
+        dst.mkdir(parents=True, exist_ok=True)
+        for name in PER_RUN:
+            if not (src / name).is_file():
+                continue  # a run that never started: listed in sweep.json, reported as such
+            if name == "config.yaml":
+                cfg = yaml.safe_load((src / name).read_text())
+                cfg["out"] = relative(str(cfg.get("out", "")), root)
+                (dst / name).write_text(yaml.safe_dump(cfg, sort_keys=False))
+            else:
+                shutil.copyfile(src / name, dst / name)
+    sweep = {**sweep, "runs": rows,
+             "command": [relative(a, root) if a.startswith("/") else a for a in sweep.get("command", [])]}
+    (args.out / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
+    (args.out / "provenance.json").write_text(
+        json.dumps(provenance(sweep, args.commit, [r["path"] for r in rows]), indent=1) + "\n")
+    print(f"{len(rows)} runs from {args.sweep} -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

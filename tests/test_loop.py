@@ -133,8 +133,14 @@ def test_baselines_act_with_ou_noise_reset_at_each_episode_end(monkeypatch, algo
     steps = 400
     policy, sent = run(loop, env, steps)
     noise = sent - policy
+    assert np.abs(sent).max() <= 1.0  # the noisy action is clipped to the action box, both ends
+    assert (sent == -1.0).any() and (sent == 1.0).any()
     free = np.abs(sent) < 1.0  # unclipped entries, where the noise is exactly what was added
     assert np.abs(noise[free]).mean() > 0.05
+    # one process per agent and action dimension: at one step they are independent
+    flat = noise.reshape(noise.shape[0] * noise.shape[1], -1)
+    both = free.reshape(flat.shape)[:, 0] & free.reshape(flat.shape)[:, -1]
+    assert flat.shape[1] > 1 and abs(np.corrcoef(flat[both, 0], flat[both, -1])[0, 1]) < 0.2
     # OU noise: x_{t+1} = (1 - theta) x_t + sigma * eps. Within an episode consecutive noise is
     # correlated; across an episode end (the process reset) it is not.
     flags = script(steps)
@@ -152,6 +158,7 @@ def test_baselines_act_with_ou_noise_reset_at_each_episode_end(monkeypatch, algo
     assert abs(np.corrcoef(across.T)[0, 1]) < 0.2, "the noise was not reset at an episode end"
     # after a reset the first sample is sigma * N(0, 1): std sigma
     assert abs(across[:, 1].std() - loop.cfg.ou_sigma) < 0.04
+    assert abs(across[:, 1].mean()) < 0.1  # from x = 0: the reset process starts at the origin
 
 
 @pytest.mark.parametrize("algo", ["fle", "fle_indep"])

@@ -216,3 +216,137 @@ def test_one_latent_sample_per_state_even_for_identical_states():
     z0 = z[:, 0]
     assert (z0[1:] - z0[:1]).abs().max(1).values.min() > 0  # no two rows share one sample
     assert z0.std(0).mean() > 0.3  # and they spread as a unit Gaussian would (sigma ~ 1 at init)
+
+
+# -- gradient clipping scopes, on gradients set by hand -------------------------------------------
+CLIP = 0.5
+
+
+def actor_params(learner):
+    return [p for g in learner.actor_opt.param_groups for p in g["params"]]
+
+
+def big_gradients(params, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    for p in params:  # each agent's and each network's norm far above CLIP, and all different
+        p.grad = torch.randn(p.shape, generator=g) * (3.0 + 2.0 * torch.rand(1, generator=g))
+    return [p.grad.clone() for p in params]
+
+
+def nets_by_role(learner, algo):
+    """Written from the paper, not read from the learner: each agent's own networks (one group of
+    weights per agent), and the networks all agents share (FLE's commander, Sec. 3; PS-DDPG's
+    single actor; a shared pi_theta1; the latent regressor), each a whole module."""
+    from fle.nets import GroupedMLP
+
+    commander = learner.actor.commander.net if algo in ("fle", "fle_indep") else None
+    grouped = [m for m in learner.actor.modules() if isinstance(m, GroupedMLP)]
+    own = [m for m in grouped if m.n_groups == N and m is not commander]
+    shared = [m for m in grouped if m not in own]
+    if getattr(learner, "latent_regressor", None) is not None:
+        shared.append(learner.latent_regressor)
+    return own, shared
+
+
+def agent_norms(nets):
+    """``[N]``: agent i's gradient norm over all its own networks."""
+    sq = torch.zeros(N)
+    for net in nets:
+        for part in net.split(net.flat.grad):
+            for v in part:
+                sq += v.pow(2).sum(tuple(range(1, v.dim())))
+    return sq.sqrt()
+
+
+@pytest.mark.parametrize("algo", ALGO_NAMES)
+def test_per_agent_clip_bounds_each_agent_and_each_shared_network_alone(algo):
+    over = {"mi_coef": 1.0} if algo in ("fle", "fle_indep") else {}
+    learner = make(algo, grad_clip=CLIP, grad_clip_scope="per_agent", **over)
+    own, shared = nets_by_role(learner, algo)
+    params = actor_params(learner)
+    # the learner's own split agrees, and every parameter of the actor optimiser is in one place
+    assert {id(m) for m in learner.per_agent_nets()} == {id(m) for m in own}
+    assert {id(m) for m in learner.shared_modules()} == {id(m) for m in shared}
+    placed = [id(m.flat) for m in own] + [id(p) for m in shared for p in m.parameters()]
+    assert sorted(placed) == sorted(id(p) for p in params)
+    before = big_gradients(params)
+    norms = agent_norms(own) if own else None
+    shared_norms = [torch.cat([p.grad.flatten() for p in m.parameters()]).norm() for m in shared]
+    scale = {id(p): g for p, g in zip(params, before)}
+    learner.clip_actor()
+    if own:
+        want = (CLIP / (norms + 1e-6)).clamp(max=1.0)
+        assert torch.allclose(agent_norms(own), norms * want, rtol=1e-5)
+        assert (agent_norms(own) <= CLIP * (1 + 1e-5)).all() and (norms > CLIP).all()
+        for net in own:  # agent i's gradient only rescaled, by agent i's own factor
+            for got, orig in zip(net.split(net.flat.grad), net.split(scale[id(net.flat)])):
+                for g, o in zip(got, orig):
+                    assert torch.allclose(g, o * want.view(-1, *([1] * (o.dim() - 1))), rtol=1e-5, atol=1e-7)
+    for m, n0 in zip(shared, shared_norms):
+        factor = min(1.0, CLIP / (float(n0) + 1e-6))
+        for p in m.parameters():
+            assert torch.allclose(p.grad, scale[id(p)] * factor, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("algo", ALGO_NAMES)
+def test_global_clip_scales_every_actor_gradient_by_one_factor(algo):
+    learner = make(algo, grad_clip=CLIP, grad_clip_scope="global")
+    params = actor_params(learner)
+    before = big_gradients(params)
+    total = torch.cat([g.flatten() for g in before]).norm()
+    learner.clip_actor()
+    for p, g in zip(params, before):
+        assert torch.allclose(p.grad, g * CLIP / (total + 1e-6), rtol=1e-5, atol=1e-8)
+
+
+@pytest.mark.parametrize("scope", ["global", "per_agent"])
+def test_shared_networks_after_a_sequential_round_are_clipped_by_scope(scope):
+    """Agents in turn: the shared networks (commander, latent regressor) step once after the
+    round, clipped together (global) or each alone (per agent)."""
+    learner = make("fle", grad_clip=CLIP, grad_clip_scope=scope, mi_coef=1.0)
+    _, shared = nets_by_role(learner, "fle")
+    assert len(shared) >= 2  # the commander and the regressor: together and alone differ
+    params = [p for m in shared for p in m.parameters()]
+    before = big_gradients(params, seed=1)
+    learner.clip_shared()
+    if scope == "global":
+        factors = [CLIP / (torch.cat([g.flatten() for g in before]).norm() + 1e-6)] * len(shared)
+    else:
+        factors, k = [], 0
+        for m in shared:
+            n = len(list(m.parameters()))
+            factors.append(min(1.0, CLIP / (float(torch.cat([g.flatten() for g in before[k:k + n]]).norm()) + 1e-6)))
+            k += n
+    k = 0
+    for m, f in zip(shared, factors):
+        for p in m.parameters():
+            assert torch.allclose(p.grad, before[k] * f, rtol=1e-5, atol=1e-8)
+            k += 1
+
+
+@pytest.mark.parametrize("scope", ["global", "per_agent"])
+def test_critic_clip_by_scope(scope):
+    learner = make("maddpg", grad_clip=CLIP, grad_clip_scope=scope)
+    (before,) = big_gradients([learner.critic.flat])
+    learner.clip_critic()
+    if scope == "global":
+        assert torch.allclose(learner.critic.flat.grad, before * CLIP / (before.norm() + 1e-6), rtol=1e-5)
+    else:  # critic i alone
+        norms = torch.stack([torch.cat([v[i].flatten() for part in learner.critic.split(before) for v in part]).norm()
+                             for i in range(N)])
+        got = torch.stack([torch.cat([v[i].flatten() for part in learner.critic.split(learner.critic.flat.grad)
+                                      for v in part]).norm() for i in range(N)])
+        assert torch.allclose(got, norms * (CLIP / (norms + 1e-6)).clamp(max=1.0), rtol=1e-5)
+
+
+def test_algorithm_registry_refuses_a_second_entry_under_one_name():
+    from fle.algos import AlgoSpec, register_algo
+
+    with pytest.raises(ValueError, match="'maddpg' is already registered"):
+        register_algo(AlgoSpec("maddpg", ALGOS["fle"].cls, "a second MADDPG"))
+    assert ALGOS["maddpg"].description.startswith("MADDPG")  # the first one kept
+    spec = AlgoSpec("test_only_algo", ALGOS["maddpg"].cls, "registered by a test")
+    try:
+        assert register_algo(spec) is spec and ALGOS["test_only_algo"] is spec
+    finally:
+        ALGOS.pop("test_only_algo", None)

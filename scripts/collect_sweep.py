@@ -1,7 +1,9 @@
 """Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json and
-resolved config.yaml (no checkpoints, replay data or TensorBoard files), the sweep's sweep.json,
-and a provenance.json (commit, machine, releases, wall time). Absolute paths become paths
-relative to the sweep folder's parent, so that nothing names the machine it ran on.
+resolved config.yaml (no checkpoints, replay data or TensorBoard files), with the points'
+point.yaml and the sweep's sweep.json, under RESULTS_DIR/runs (so that `fle report
+RESULTS_DIR/runs` reads them as it read the sweep), and RESULTS_DIR/provenance.json (commit,
+machine, releases, wall time). Absolute paths become paths relative to the sweep folder's
+parent, so that nothing names the machine it ran on.
 
     python scripts/collect_sweep.py runs/table1 results/table1 --commit 433be83
     python scripts/collect_sweep.py runs/table1 results/figure4 --commit 433be83 \\
@@ -25,9 +27,18 @@ import yaml
 PER_RUN = ("metrics.csv", "run.json", "config.yaml")
 
 
-def relative(text: str, root: Path) -> str:
-    """``text`` with the sweep folder's absolute parent removed (``/x/runs/t1/p`` -> ``runs/t1/p``)."""
-    return text.replace(str(root.parent.resolve()) + "/", "")
+def relative(text: str, roots: list[Path]) -> str:
+    """``text`` with the sweep folders' absolute parents removed (``/x/runs/t1/p`` -> ``runs/t1/p``)."""
+    for root in roots:
+        text = text.replace(str(root.parent) + "/", "")
+    return text
+
+
+def sweep_roots(folder: Path, sweep: dict) -> list[Path]:
+    """The folder read now and the one the sweep wrote (its ``--out``: a copied sweep names the original)."""
+    command = sweep.get("command", [])
+    out = [Path(command[i + 1]) for i, a in enumerate(command[:-1]) if a == "--out"]
+    return [folder.resolve(), *(p for p in out if p.is_absolute())]
 
 
 def cpu_model() -> str:
@@ -63,27 +74,34 @@ def main(argv: list[str]) -> int:
     p.add_argument("--points", nargs="*", help="only these point folders (default: all)")
     args = p.parse_args(argv)
     index = args.sweep / "sweep.json"
-    if not index.is_file():
-        print(f"collect_sweep: {args.sweep} has no sweep.json: not a sweep folder", file=sys.stderr)
+    if index.is_file():
+        sweep = json.loads(index.read_text())
+    elif args.sweep.is_dir():  # run folders made without a sweep (e.g. resumed by hand): every one found
+        found = sorted(p.parent.relative_to(args.sweep) for p in args.sweep.rglob("config.yaml"))
+        sweep = {"runs": [{"path": str(p), "point": str(p.parent.parent)} for p in found]}
+    else:
+        print(f"collect_sweep: '{args.sweep}' is not a folder", file=sys.stderr)
         return 2
-    sweep = json.loads(index.read_text())
     rows = [r for r in sweep["runs"] if not args.points or r["point"] in args.points]
-    root = args.sweep
+    root, roots = args.sweep, sweep_roots(args.sweep, sweep)
     for r in rows:
         src, dst = root / r["path"], args.out / "runs" / r["path"]
         dst.mkdir(parents=True, exist_ok=True)
+        if (root / r["point"] / "point.yaml").is_file():  # the grid point's settings
+            shutil.copyfile(root / r["point"] / "point.yaml", args.out / "runs" / r["point"] / "point.yaml")
         for name in PER_RUN:
             if not (src / name).is_file():
                 continue  # a run that never started: listed in sweep.json, reported as such
             if name == "config.yaml":
                 cfg = yaml.safe_load((src / name).read_text())
-                cfg["out"] = relative(str(cfg.get("out", "")), root)
+                cfg["out"] = relative(str(cfg.get("out", "")), roots)
                 (dst / name).write_text(yaml.safe_dump(cfg, sort_keys=False))
             else:
                 shutil.copyfile(src / name, dst / name)
     sweep = {**sweep, "runs": rows,
-             "command": [relative(a, root) if a.startswith("/") else a for a in sweep.get("command", [])]}
-    (args.out / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
+             "command": [relative(a, roots) for a in sweep.get("command", [])]}
+    # beside the runs, as in the sweep folder: `fle report RESULTS_DIR/runs` reads them as it read the sweep
+    (args.out / "runs" / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
     (args.out / "provenance.json").write_text(
         json.dumps(provenance(sweep, args.commit, [r["path"] for r in rows]), indent=1) + "\n")
     print(f"{len(rows)} runs from {args.sweep} -> {args.out}")

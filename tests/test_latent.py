@@ -232,11 +232,13 @@ def test_sequential_agent_sees_the_partner_already_stepped():
     assert g == 0 and torch.allclose(x[:, :N * OBS], b.obs[:B].reshape(B, -1))  # agent 1 on its own batch
 
 
-def test_sequential_with_batch_partners_equals_joint():
+@pytest.mark.parametrize("preact_l2", [0.0, 0.1])
+def test_sequential_with_batch_partners_equals_joint(preact_l2):
     """Where the order cannot matter (partners from the batch, one batch), agents stepped in turn
     with their own Adam state must give the joint update exactly, over several updates (step
-    counts, moments and the untouched groups included)."""
-    common = {"others_actions": "batch", "grad_clip": None, "actor_lr": 1e-2}
+    counts, moments and the untouched groups included), with each actor's own pre-activation
+    penalty too."""
+    common = {"others_actions": "batch", "grad_clip": None, "actor_lr": 1e-2, "preact_l2": preact_l2}
     joint = make("maddpg", **common)
     seq = make("maddpg", agent_updates="sequential", agent_batch="shared", **common)
     for k in range(3):
@@ -244,6 +246,27 @@ def test_sequential_with_batch_partners_equals_joint():
         seq.update(batch(seed=k))
     for p, q in zip(joint.parameters(), seq.parameters()):
         assert torch.allclose(p, q, atol=1e-6)
+
+
+def test_sequential_own_batches_train_critic_i_on_batch_i_alone():
+    """``agent_batch: own``: critic i's step (Eq. 7) is the joint code's step on batch i: its
+    rows, its rewards and its terminations."""
+    seq = make("maddpg", agent_updates="sequential", agent_batch="own", grad_clip=None)
+    g = torch.Generator().manual_seed(5)
+    rows = N * B
+    done = (torch.rand(rows, generator=g) < 0.3).float()
+    big = Batch(torch.randn(rows, N, OBS, generator=g), torch.rand(rows, N, ACT, generator=g) * 2 - 1,
+                torch.randn(rows, N, generator=g) * 3, torch.randn(rows, N, OBS, generator=g), done)
+    seq.update(big)
+    for i in range(N):
+        joint = make("maddpg", grad_clip=None)
+        part = slice(i * B, (i + 1) * B)
+        joint.update(Batch(big.obs[part], big.act[part], big.rew[part], big.next_obs[part], big.done[part]))
+        for name in ("critic", "critic_target"):
+            got, want = getattr(seq, name), getattr(joint, name)
+            for a, b in zip(got.split(got.flat), want.split(want.flat)):
+                for x, y in zip(a, b):
+                    assert torch.allclose(x[i], y[i], atol=1e-6), (name, i)
 
 
 def test_sequential_fle_steps_the_commander_once_per_round_with_eq9_gradient():

@@ -284,6 +284,27 @@ def test_sequential_fle_steps_the_commander_once_per_round_with_eq9_gradient():
         assert learner.actor_opt.state[learner.actor.decoder.head.flat]["step"].item() == 1
 
 
+def test_sequential_fle_with_a_deterministic_latent_equals_joint():
+    """With sigma ~ 0 (log_var = -40) every pass sees z_g = mu, so agents in turn with batch
+    partners must give the joint update exactly: the commander's gradient is the mean over the
+    N passes of each one's Eq. 9 term (Algorithm 1: accumulate, then step once per round)."""
+    common = {"others_actions": "batch", "grad_clip": None, "actor_lr": 1e-2, "commander_lr": 1e-2}
+    joint, seq = make("fle", **common), make("fle", agent_updates="sequential", agent_batch="shared", **common)
+    for learner in (joint, seq):
+        with torch.no_grad():
+            for cmd in (learner.actor.commander, learner.actor_target.commander):
+                weights, biases = cmd.net.split(cmd.net.flat)
+                weights[-1][..., cmd.latent_dim:] = 0.0
+                biases[-1][..., cmd.latent_dim:] = -40.0
+    before = [p.detach().clone() for p in joint.actor.commander.parameters()]
+    for k in range(2):
+        joint.update(batch(seed=k))
+        seq.update(batch(seed=k))
+    assert any(not torch.allclose(p, q) for p, q in zip(before, joint.actor.commander.parameters()))
+    for (name, p), q in zip(joint.named_parameters(), seq.parameters()):
+        assert torch.allclose(p, q, atol=1e-6), name
+
+
 # -- the latent-usage term ----------------------------------------------------------------------
 def grads_of(module):
     return [p.grad for p in module.parameters()]

@@ -335,6 +335,41 @@ def test_latent_usage_term_in_a_sequential_step_reaches_that_agent_only():
     assert g[1].abs().sum() > 0 and g[0].abs().sum() == 0 and g[2].abs().sum() == 0
 
 
+def test_latent_usage_term_in_a_sequential_step_is_agent_is_share_of_the_joint_term():
+    """Agent i's pass: the same loss value as the joint term, and agent i's decoder gradient equal
+    to its slice of the joint gradient (the partners' actions held fixed, not negated or doubled)."""
+    learner = make("fle", mi_coef=1.0)
+    b = batch()
+    _, extras = learner.policy(b.obs, update=True)
+    z = extras["z_g"].detach()
+    head = learner.actor.decoder.head
+
+    def grad_of(agent):
+        head.flat.grad = None
+        loss = learner.latent_usage(b.obs, z, agent).loss
+        loss.backward()
+        return loss.item(), head.split(head.flat.grad)[0][0].clone()
+
+    joint_loss, joint_grad = grad_of(None)
+    for i in range(N):
+        loss, g = grad_of(i)
+        assert loss == pytest.approx(joint_loss, rel=1e-6)
+        assert torch.allclose(g[i], joint_grad[i], atol=1e-7) and g[i].abs().sum() > 0
+
+
+def test_latent_regressor_predicts_one_latent_per_row():
+    learner = make("fle", mi_coef=1.0)
+    b = batch()
+    a = torch.rand(B, N, ACT) * 2 - 1
+    z = learner.latent_regressor(b.obs.reshape(B, -1), a.reshape(B, -1))
+    assert z.shape == (B, learner.cfg.latent_dim)
+
+
+def test_latent_mse_is_a_column_only_with_the_latent_usage_term():
+    assert "fle/latent_mse" not in make("fle").log_columns()
+    assert "fle/latent_mse" in make("fle", mi_coef=0.5).log_columns()
+
+
 def test_update_with_the_latent_usage_term_trains_the_regressor_and_logs_it():
     learner = make("fle", mi_coef=1.0)
     before = [p.detach().clone() for p in learner.latent_regressor.parameters()]

@@ -420,6 +420,31 @@ def test_ar1_latent_has_the_stated_correlation_a_standard_normal_marginal_and_re
     assert abs(nxt[:10_000].std() - 1.0) < 0.03
 
 
+@pytest.mark.parametrize("hold", [1, 2, 4, 0])
+def test_held_latent_keeps_its_schedule_from_each_episode_start(hold):
+    """A redraw every ``hold`` steps counted from the episode start (every step at the default
+    hold of 1, never within an episode at 0), restarted by an episode end in that copy only."""
+    torch.manual_seed(0)
+    noise = LatentNoise((2, 1, 4), corr=0.0, hold=hold, device="cpu")
+
+    def changes(env, steps):
+        seq = [noise.sample().clone() for _ in range(steps)]
+        return seq, [not torch.equal(a[env], b[env]) for a, b in zip(seq, seq[1:])]
+
+    def expected(steps, offset=0):
+        return [hold > 0 and (t + 1 + offset) % hold == 0 for t in range(steps - 1)]
+
+    seq, got = changes(0, 9)
+    assert got == expected(9)
+    last = seq[-1].clone()
+    noise.reset(np.array([True, False]))
+    seq, _ = changes(0, 1)
+    assert not torch.equal(seq[0][0], last[0])  # a new episode, a new draw
+    after, got = changes(0, 9)
+    assert [not torch.equal(seq[0][0], after[0][0])] + got == expected(10)  # counted from the reset
+    assert [not torch.equal(a[1], b[1]) for a, b in zip([seq[0]] + after, after)] == expected(10, offset=9)
+
+
 @pytest.mark.parametrize("hold", [3, 0])
 def test_held_latent_changes_every_k_steps_or_at_episode_starts(hold):
     torch.manual_seed(0)
@@ -443,6 +468,7 @@ def test_fle_collects_with_the_latent_process_and_maddpg_has_none():
     assert exploring("fle").noise is None  # Algorithm 1: fresh eps at every step
     noise = exploring("fle_indep", latent_corr=0.5).noise
     assert noise.eps.shape == (4, N, 3) and noise.corr == 0.5
+    assert exploring("fle", latent_corr=0.5).noise.eps.shape == (4, 1, 3)  # one z_g for the team
     learner = exploring("fle", latent_hold=0)
     obs = np.random.default_rng(0).normal(size=(4, N, OBS)).astype(np.float32)
     first = learner.act(obs, explore=True)
@@ -551,3 +577,19 @@ def test_heatmap_of_a_run_not_trained_on_the_didactic_scene(tmp_path, capsys):
     assert "warning" in text and "never saw" in text
     assert "both agents head for the same target" in text and "the agents head for different targets" in text
     assert "split" not in text
+
+
+def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
+    from fle.algos.maddpg import ExploreStats
+
+    stats = ExploreStats()
+    assert math.isnan(stats.std())  # nothing collected yet
+    rng = np.random.default_rng(0)
+    added = [rng.normal(0.5, [[0.1], [0.3]], size=(3, 2, 1)) for _ in range(4)]  # [n_envs, N, act]
+    for a in added:
+        stats.add(a)
+    every = np.concatenate(added)  # 12 rows
+    assert stats.std() == pytest.approx(every.std(0).mean(), rel=1e-9)  # population std, per agent
+    stats = ExploreStats()
+    stats.add(np.full((2, 2, 1), 0.7))
+    assert stats.std() == pytest.approx(0.0, abs=1e-7)  # a constant offset is no exploration

@@ -593,3 +593,33 @@ def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
     stats = ExploreStats()
     stats.add(np.full((2, 2, 1), 0.7))
     assert stats.std() == pytest.approx(0.0, abs=1e-7)  # a constant offset is no exploration
+
+
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_log_columns_name_what_update_returns(algo):
+    """metrics.csv's columns are the learner's log_columns(): every key update() returns is one,
+    and every one is either such a key, the exploration size or a latent diagnostic."""
+    from fle.algos.fle import LATENT_COLUMNS
+
+    over = {"mi_coef": 1.0} if algo.startswith("fle") else {}
+    learner = make(algo, **over)
+    logs = learner.update(batch())
+    columns = learner.log_columns()
+    assert set(logs) <= set(columns)
+    assert set(columns) - set(logs) <= {"explore/action_std", *LATENT_COLUMNS}
+
+
+def test_fle_collects_with_the_online_commander():
+    learner = make("fle")
+    learner.start_exploring(4, np.random.default_rng(0))
+    obs = np.random.default_rng(1).normal(size=(4, N, OBS)).astype(np.float32)
+    torch.manual_seed(7)
+    first = learner.act(obs, explore=True)
+    with torch.no_grad():
+        learner.actor_target.commander.net.flat.add_(1.0)  # the target moves, the online does not
+    torch.manual_seed(7)
+    assert np.array_equal(first, learner.act(obs, explore=True))
+    with torch.no_grad():
+        learner.actor.commander.net.flat.add_(1.0)
+    torch.manual_seed(7)
+    assert not np.array_equal(first, learner.act(obs, explore=True))

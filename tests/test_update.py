@@ -350,3 +350,28 @@ def test_algorithm_registry_refuses_a_second_entry_under_one_name():
         assert register_algo(spec) is spec and ALGOS["test_only_algo"] is spec
     finally:
         ALGOS.pop("test_only_algo", None)
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_buffer_reward_normalisation_equals_pre_normalised_rewards(agent_updates):
+    """``reward_norm_mode: buffer``: the critic sees (r - mean) / std per agent, with the replay
+    buffer's moments as passed to update()."""
+    mean, std = torch.tensor([0.5, -1.0, 2.0]), torch.tensor([2.0, 0.5, 4.0])
+    turn = {"agent_updates": agent_updates, "agent_batch": "shared"}
+    a = make("maddpg", reward_norm=True, reward_norm_mode="buffer", **turn)
+    b = make("maddpg", **turn)  # no normalisation
+    batch = make_batch(3)
+    a.update(batch, reward_moments=(mean, std))
+    b.update(Batch(batch.obs, batch.act, (batch.rew - mean) / std, batch.next_obs, batch.done))
+    for p, q in zip(a.parameters(), b.parameters()):
+        assert torch.allclose(p, q, atol=1e-6)
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_pre_activation_penalty_enters_the_update(agent_updates):
+    turn = {"agent_updates": agent_updates, "agent_batch": "shared"}
+    plain, penalised = make("maddpg", **turn), make("maddpg", preact_l2=10.0, **turn)
+    for learner in (plain, penalised):
+        learner.update(make_batch(4))
+        learner.update(make_batch(5))  # Adam's first step has the sign of the gradient only
+    assert not torch.allclose(plain.actor.flat, penalised.actor.flat)

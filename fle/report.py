@@ -692,7 +692,6 @@ def plot_all(groups: list[Group], group_rows: list[dict], out: Path, x_name: str
     return [p for p in written if p is not None]
 
 
-# -- the command --------------------------------------------------------------------------------
 # -- where an arm starts to learn ----------------------------------------------------------------
 ONSET_P = 0.05
 
@@ -721,7 +720,8 @@ def onset(groups: list[Group], arm: str, metric: str, x_name: str) -> tuple[str,
             m, se = mean_se(values)
             t, dof, p = welch(values, first)
             above = not math.isnan(p) and p < ONSET_P and m > f_mean
-            found = found if found is not None or not above else x
+            if above and found is None:
+                found = x
             rows.append({"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": arm, x_name: x,
                          "seeds": len(finite(values)), "mean": m, "se": se, "first_mean": f_mean, "t": t,
                          "dof": dof, "p": p, "above_first": above})
@@ -733,6 +733,7 @@ def onset(groups: list[Group], arm: str, metric: str, x_name: str) -> tuple[str,
     return "\n".join(lines), rows
 
 
+# -- the command --------------------------------------------------------------------------------
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     runs, missing = find_runs(args.dirs)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import shutil
 import sys
@@ -52,8 +53,6 @@ def cpu_model() -> str:
 
 
 def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
-    import os
-
     versions = {}
     for pkg in ("torch", "numpy", "ray", "pettingzoo", "gymnasium"):
         try:
@@ -87,8 +86,6 @@ def main(argv: list[str]) -> int:
     for r in rows:
         src, dst = root / r["path"], args.out / "runs" / r["path"]
         dst.mkdir(parents=True, exist_ok=True)
-        if (root / r["point"] / "point.yaml").is_file():  # the grid point's settings
-            shutil.copyfile(root / r["point"] / "point.yaml", args.out / "runs" / r["point"] / "point.yaml")
         for name in PER_RUN:
             if not (src / name).is_file():
                 continue  # a run that never started: listed in sweep.json, reported as such
@@ -98,6 +95,9 @@ def main(argv: list[str]) -> int:
                 (dst / name).write_text(yaml.safe_dump(cfg, sort_keys=False))
             else:
                 shutil.copyfile(src / name, dst / name)
+    for point in {r["point"] for r in rows}:  # each grid point's settings, once
+        if (root / point / "point.yaml").is_file():
+            shutil.copyfile(root / point / "point.yaml", args.out / "runs" / point / "point.yaml")
     sweep = {**sweep, "runs": rows,
              "command": [relative(a, roots) for a in sweep.get("command", [])]}
     # beside the runs, as in the sweep folder: `fle report RESULTS_DIR/runs` reads them as it read the sweep

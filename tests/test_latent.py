@@ -420,10 +420,11 @@ def test_ar1_latent_has_the_stated_correlation_a_standard_normal_marginal_and_re
     assert abs(nxt[:10_000].std() - 1.0) < 0.03
 
 
-@pytest.mark.parametrize("hold", [1, 2, 4, 0])
+@pytest.mark.parametrize("hold", [1, 2, 3, 4, 0])
 def test_held_latent_keeps_its_schedule_from_each_episode_start(hold):
     """A redraw every ``hold`` steps counted from the episode start (every step at the default
-    hold of 1, never within an episode at 0), restarted by an episode end in that copy only."""
+    hold of 1, never within an episode at 0), restarted by an episode end in that copy only;
+    N(0, 1) at every step."""
     torch.manual_seed(0)
     noise = LatentNoise((2, 1, 4), corr=0.0, hold=hold, device="cpu")
 
@@ -442,19 +443,8 @@ def test_held_latent_keeps_its_schedule_from_each_episode_start(hold):
     assert not torch.equal(seq[0][0], last[0])  # a new episode, a new draw
     after, got = changes(0, 9)
     assert [not torch.equal(seq[0][0], after[0][0])] + got == expected(10)  # counted from the reset
-    assert [not torch.equal(a[1], b[1]) for a, b in zip([seq[0]] + after, after)] == expected(10, offset=9)
-
-
-@pytest.mark.parametrize("hold", [3, 0])
-def test_held_latent_changes_every_k_steps_or_at_episode_starts(hold):
-    torch.manual_seed(0)
-    noise = LatentNoise((2, 1, 4), corr=0.0, hold=hold, device="cpu")
-    seq = [noise.sample().clone() for _ in range(7)]
-    changed = [not torch.equal(a[0], b[0]) for a, b in zip(seq, seq[1:])]
-    assert changed == ([False, False, True, False, False, True] if hold == 3 else [False] * 6)
-    noise.reset(np.array([True, False]))
-    nxt = noise.sample()
-    assert not torch.equal(nxt[0], seq[-1][0]) and (hold == 3 or torch.equal(nxt[1], seq[-1][1]))
+    chain = [last, seq[0], *after]  # copy 1 was not reset: its schedule runs on across copy 0's reset
+    assert [not torch.equal(a[1], b[1]) for a, b in zip(chain, chain[1:])] == expected(11, offset=8)
     assert abs(torch.stack([LatentNoise((5000, 1, 1), 0.0, hold, "cpu").sample() for _ in range(2)]).std() - 1) < 0.05
 
 

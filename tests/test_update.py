@@ -248,6 +248,15 @@ def nets_by_role(learner, algo):
     return own, shared
 
 
+def norm_of(tensors):
+    return torch.cat([t.flatten() for t in tensors]).norm()
+
+
+def clip_factor(norm):
+    """torch.nn.utils.clip_grad_norm_'s scale for a gradient of this norm."""
+    return min(1.0, CLIP / (float(norm) + 1e-6))
+
+
 def agent_norms(nets):
     """``[N]``: agent i's gradient norm over all its own networks."""
     sq = torch.zeros(N)
@@ -271,7 +280,7 @@ def test_per_agent_clip_bounds_each_agent_and_each_shared_network_alone(algo):
     assert sorted(placed) == sorted(id(p) for p in params)
     before = big_gradients(params)
     norms = agent_norms(own) if own else None
-    shared_norms = [torch.cat([p.grad.flatten() for p in m.parameters()]).norm() for m in shared]
+    shared_norms = [norm_of(p.grad for p in m.parameters()) for m in shared]
     scale = {id(p): g for p, g in zip(params, before)}
     learner.clip_actor()
     if own:
@@ -283,7 +292,7 @@ def test_per_agent_clip_bounds_each_agent_and_each_shared_network_alone(algo):
                 for g, o in zip(got, orig):
                     assert torch.allclose(g, o * want.view(-1, *([1] * (o.dim() - 1))), rtol=1e-5, atol=1e-7)
     for m, n0 in zip(shared, shared_norms):
-        factor = min(1.0, CLIP / (float(n0) + 1e-6))
+        factor = clip_factor(n0)
         for p in m.parameters():
             assert torch.allclose(p.grad, scale[id(p)] * factor, rtol=1e-5, atol=1e-7)
 
@@ -293,7 +302,7 @@ def test_global_clip_scales_every_actor_gradient_by_one_factor(algo):
     learner = make(algo, grad_clip=CLIP, grad_clip_scope="global")
     params = actor_params(learner)
     before = big_gradients(params)
-    total = torch.cat([g.flatten() for g in before]).norm()
+    total = norm_of(before)
     learner.clip_actor()
     for p, g in zip(params, before):
         assert torch.allclose(p.grad, g * CLIP / (total + 1e-6), rtol=1e-5, atol=1e-8)
@@ -307,36 +316,27 @@ def test_shared_networks_after_a_sequential_round_are_clipped_by_scope(scope):
     _, shared = nets_by_role(learner, "fle")
     assert len(shared) >= 2  # the commander and the regressor: together and alone differ
     params = [p for m in shared for p in m.parameters()]
-    before = big_gradients(params, seed=1)
-    learner.clip_shared()
+    before = dict(zip(map(id, params), big_gradients(params, seed=1)))
     if scope == "global":
-        factors = [CLIP / (torch.cat([g.flatten() for g in before]).norm() + 1e-6)] * len(shared)
+        factors = [CLIP / (norm_of(before.values()) + 1e-6)] * len(shared)
     else:
-        factors, k = [], 0
-        for m in shared:
-            n = len(list(m.parameters()))
-            factors.append(min(1.0, CLIP / (float(torch.cat([g.flatten() for g in before[k:k + n]]).norm()) + 1e-6)))
-            k += n
-    k = 0
+        factors = [clip_factor(norm_of(before[id(p)] for p in m.parameters())) for m in shared]
+    learner.clip_shared()
     for m, f in zip(shared, factors):
         for p in m.parameters():
-            assert torch.allclose(p.grad, before[k] * f, rtol=1e-5, atol=1e-8)
-            k += 1
+            assert torch.allclose(p.grad, before[id(p)] * f, rtol=1e-5, atol=1e-8)
 
 
 @pytest.mark.parametrize("scope", ["global", "per_agent"])
 def test_critic_clip_by_scope(scope):
     learner = make("maddpg", grad_clip=CLIP, grad_clip_scope=scope)
     (before,) = big_gradients([learner.critic.flat])
+    norms = agent_norms([learner.critic])  # critic i's norm
     learner.clip_critic()
     if scope == "global":
         assert torch.allclose(learner.critic.flat.grad, before * CLIP / (before.norm() + 1e-6), rtol=1e-5)
     else:  # critic i alone
-        norms = torch.stack([torch.cat([v[i].flatten() for part in learner.critic.split(before) for v in part]).norm()
-                             for i in range(N)])
-        got = torch.stack([torch.cat([v[i].flatten() for part in learner.critic.split(learner.critic.flat.grad)
-                                      for v in part]).norm() for i in range(N)])
-        assert torch.allclose(got, norms * (CLIP / (norms + 1e-6)).clamp(max=1.0), rtol=1e-5)
+        assert torch.allclose(agent_norms([learner.critic]), norms * (CLIP / (norms + 1e-6)).clamp(max=1.0), rtol=1e-5)
 
 
 def test_algorithm_registry_refuses_a_second_entry_under_one_name():

@@ -20,7 +20,8 @@
 #                                   + share, + ar1; all the authors' details + mi + share + ar1
 #
 # 18 arms x 5 settings x 5 seeds = 450 runs, ordered setting by setting (a sweep runs them in
-# this order, so an interrupted sweep has whole settings done). Measured on a 2-core machine:
+# this order, so an interrupted sweep has whole settings done); the didactic scene comes third
+# so that its heatmap is among the first results. Measured on a 2-core machine:
 # a joint-update FLE run takes ~40 s on Two Cars N = 2 and ~55 s on Turnplate N = 5; a
 # sequential one ~3.4x that on Turnplate N = 5 (docs/latent.md gives the wall times).
 
@@ -88,6 +89,28 @@ sweep:
   - {env: [turnplate], agents: [5], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], share_local_latent: [true]}
   - {env: [turnplate], agents: [5], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], latent_corr: [0.9]}
   - {env: [turnplate], agents: [5], algo: [fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential], mi_coef: [1.0], share_local_latent: [true], latent_corr: [0.9]}
+  # ---- the didactic Waterworld scene ----
+  # the baselines: MADDPG and FLE as the paper states it
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [maddpg, fle]}
+  # the authors' details, each alone on FLE
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], preact_l2: [0.001]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], out_init: [0.003]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], grad_clip: [1.0], grad_clip_scope: [per_agent]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], reward_norm_mode: [buffer]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], agent_updates: [sequential]}
+  # all of them, on FLE and on MADDPG (is a gain FLE's, or the details'?)
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [maddpg, fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential]}
+  # beyond the paper, each alone on FLE
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], mi_coef: [1.0]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], latent_corr: [0.9]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], latent_hold: [0]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], share_local_latent: [true]}
+  # combinations: partners from their policies + the latent-usage term + agents in turn, alone, with a shared pi_theta1, with an AR(1) latent; last, everything at once
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], share_local_latent: [true]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], latent_corr: [0.9]}
+  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential], mi_coef: [1.0], share_local_latent: [true], latent_corr: [0.9]}
   # ---- Two Cars, four pairs ----
   # the baselines: MADDPG and FLE as the paper states it
   - {env: [two_cars], agents: [8], algo: [maddpg, fle]}
@@ -132,25 +155,3 @@ sweep:
   - {env: [turnplate], agents: [10], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], share_local_latent: [true]}
   - {env: [turnplate], agents: [10], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], latent_corr: [0.9]}
   - {env: [turnplate], agents: [10], algo: [fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential], mi_coef: [1.0], share_local_latent: [true], latent_corr: [0.9]}
-  # ---- the didactic Waterworld scene ----
-  # the baselines: MADDPG and FLE as the paper states it
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [maddpg, fle]}
-  # the authors' details, each alone on FLE
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], preact_l2: [0.001]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], out_init: [0.003]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], grad_clip: [1.0], grad_clip_scope: [per_agent]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], reward_norm_mode: [buffer]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], agent_updates: [sequential]}
-  # all of them, on FLE and on MADDPG (is a gain FLE's, or the details'?)
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [maddpg, fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential]}
-  # beyond the paper, each alone on FLE
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], mi_coef: [1.0]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], latent_corr: [0.9]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], latent_hold: [0]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], share_local_latent: [true]}
-  # combinations: partners from their policies + the latent-usage term + agents in turn, alone, with a shared pi_theta1, with an AR(1) latent; last, everything at once
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], share_local_latent: [true]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], mi_coef: [1.0], agent_updates: [sequential], latent_corr: [0.9]}
-  - {env: [waterworld], agents: [2], env_preset: [didactic], algo: [fle], others_actions: [policy], preact_l2: [0.001], out_init: [0.003], grad_clip: [1.0], grad_clip_scope: [per_agent], reward_norm_mode: [buffer], agent_updates: [sequential], mi_coef: [1.0], share_local_latent: [true], latent_corr: [0.9]}

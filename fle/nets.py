@@ -100,17 +100,20 @@ class GroupedMLP(nn.Module):
                 h = self.act(h)
         return torch.tanh_(h) if self.out_act == "tanh" and not skip_out_act else h
 
-    def group_forward(self, g: int, x: torch.Tensor) -> torch.Tensor:
-        """Group ``g`` alone on ``x`` ``[batch, in]`` -> ``[batch, out]``, through plain autograd ops:
-        one critic of a sequential actor update (``MADDPG.update_sequential``) without the other
-        N - 1."""
+    def group_forward(self, g: int, x: torch.Tensor, preact: bool = False):
+        """Group ``g`` alone on ``x`` ``[batch, in]`` -> ``[batch, out]`` (and the output before its
+        tanh with ``preact``), through plain autograd ops: one agent's critic or actor in a
+        sequential actor update (``MADDPG.update_sequential``) without the other N - 1. A shared
+        network (one group) serves every ``g``."""
+        g = g if self.n_groups > 1 else 0
         weights, biases = self.weights, self.biases
         act = torch.relu if self.activation == "relu" else torch.tanh
         for k, (w, b) in enumerate(zip(weights, biases)):
             x = torch.addmm(b[g], x, w[g])
             if k < len(weights) - 1:
                 x = act(x)
-        return torch.tanh(x) if self.out_act == "tanh" else x
+        out = torch.tanh(x) if self.out_act == "tanh" else x
+        return (out, x) if preact else out
 
 
 class JointInputMLP(GroupedMLP):

@@ -325,6 +325,69 @@ def test_latent_usage_term_reaches_decoders_and_regressor_never_critics_nor_comm
     assert all(g is None for g in grads_of(learner.critic))
 
 
+@pytest.mark.parametrize("algo,over", [("maddpg", {}), ("fle", {}), ("fle", {"share_local_latent": True}),
+                                       ("fle_indep", {})])
+def test_own_policy_is_the_policy_with_only_that_agent_differentiated(algo, over):
+    """A sequential step's fast path (``own_policy``: agent i's networks alone with autograd) must
+    give the values of the full pass and, for a loss on a_i, the same gradient on every actor
+    parameter, the commander's (through z_g) and a shared pi_theta1's included."""
+    learner = make(algo, agent_updates="sequential", others_actions="policy", preact_l2=0.1, **over)
+    obs = batch().obs
+    torch.manual_seed(4)
+    full, extras = learner.policy(obs, update=True)
+    torch.manual_seed(4)  # the same z_g
+    own, current, own_extras = learner.own_policy(obs, 1)
+    assert torch.allclose(own, full[:, 1], atol=1e-6) and torch.allclose(current, full, atol=1e-6)
+    assert not current.requires_grad
+    assert torch.allclose(own_extras["preact"][:, 0], extras["preact"][:, 1], atol=1e-6)
+    params = list(learner.actor.parameters())
+
+    def grads(loss):
+        learner.actor.zero_grad(set_to_none=False)
+        loss.backward()
+        return [p.grad.clone() for p in params]
+
+    weights = torch.randn_like(own)  # a loss on a_2 alone
+    want = grads((full[:, 1] * weights).sum() + extras["preact"][:, 1].square().sum())
+    got = grads((own * weights).sum() + own_extras["preact"][:, 0].square().sum())
+    assert all(torch.allclose(g_full, g_own, atol=1e-6) for g_full, g_own in zip(want, got))
+    assert all(g.abs().sum() > 0 for g in got)  # every actor network is reached (agent 2's slices)
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "fle"])
+def test_sequential_update_equals_the_first_written_one(algo, monkeypatch):
+    """The fast sequential path (agent i's networks alone differentiated, Adam on group i's
+    slices) against ``fle bench train``'s reference of it (the full joint pass at every step, Adam
+    stepped whole and the other groups restored): the same networks and Adam state after three
+    updates, one batch per agent, with everything that touches a step turned on."""
+    from fle.algos import maddpg
+    from fle.bench.train_bench import full_pass_reference
+
+    common = {"agent_updates": "sequential", "others_actions": "policy", "preact_l2": 0.1, "actor_lr": 1e-2,
+              **({"mi_coef": 1.0, "commander_lr": 1e-2} if algo == "fle" else {})}
+    fast, ref = make(algo, **common), full_pass_reference(make(algo, **common))
+    for k in range(3):
+        b = batch(rows=N * B, seed=k)
+        torch.manual_seed(k)
+        fast.update(b)
+        with monkeypatch.context() as m:
+            m.setattr(maddpg, "step_one_group", maddpg.first_step_one_group)
+            torch.manual_seed(k)
+            ref.update(b)
+    for p, q in zip(fast.parameters(), ref.parameters()):
+        assert torch.allclose(p, q, atol=1e-5)
+    fast_state = [fast.actor_opt.state[p] for p in fast.actor.parameters()]
+    ref_state = [ref.actor_opt.state[p] for p in ref.actor.parameters()]
+    for s, r in zip(fast_state, ref_state):
+        assert s["step"].item() == r["step"].item() == 3
+        assert torch.allclose(s["exp_avg_sq"], r["exp_avg_sq"], atol=1e-7)
+
+
+def test_own_policy_skips_the_partners_pass_with_batch_partners():
+    learner = make("maddpg", agent_updates="sequential", others_actions="batch")
+    assert learner.own_policy(batch().obs, 0)[1] is None
+
+
 def test_latent_usage_term_in_a_sequential_step_reaches_that_agent_only():
     learner = make("fle", mi_coef=1.0, agent_updates="sequential")
     b = batch()

@@ -52,6 +52,12 @@ class PolicyDecoder(nn.Module):
         z_i = self.local(torch.cat([obs, z_g], -1))
         return self.head(torch.cat([obs, z_i], -1), preact=preact)
 
+    def agent_forward(self, agent: int, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
+        """Agent ``agent``'s decoder alone: ``obs`` ``[B, obs_dim]``, ``z_g`` ``[B, latent_dim]`` ->
+        ``[B, act_dim]`` (and the pre-tanh output with ``preact``)."""
+        z_i = self.local.group_forward(agent, torch.cat([obs, z_g], -1))
+        return self.head.group_forward(agent, torch.cat([obs, z_i], -1), preact=preact)
+
 
 class LatentRegressor(nn.Module):
     """q_psi(z_g | s, a_1..a_N) of the latent-usage term (``mi_coef``): the mean of a unit-variance
@@ -216,18 +222,36 @@ class FLE(MADDPG):
             return act, extras
         return decoder(obs, z_g), extras
 
+    def own_policy(self, obs, agent: int):
+        # One z_g ~ q_phi(z|s) per state for the whole team; the agent's action carries its gradient
+        # to theta_i and, through z_g, to phi (Eq. 8, 9), the partners' are values at the same z_g.
+        z_g, mu, log_var = self.sample_z(obs, target=False)
+        extras = {"mu": mu, "log_var": log_var}
+        decoder = self.actor.decoder
+        current = None
+        if self.cfg.others_actions == "policy" or self.cfg.mi_coef > 0:
+            with torch.no_grad():
+                current = decoder(obs, z_g)
+        if self.cfg.mi_coef > 0:
+            extras["z_g"], extras["current"] = z_g.detach(), current
+        z_own = scale_grad(z_g[:, agent], self.latent_grad_scale)
+        own = decoder.agent_forward(agent, obs[:, agent], z_own, preact=self.wants_preact(True))
+        if isinstance(own, tuple):
+            return own[0], current, {**extras, "preact": own[1].unsqueeze(1)}
+        return own, current, extras
+
     def extra_actor_loss(self, extras: dict):
         cmd = commander_loss(extras["q_pi"], extras["mu"], extras["log_var"], self.cfg.beta)
         latent_std = torch.exp(0.5 * extras["log_var"]).mean()
         logs = {"loss/commander": cmd.loss.item(), "fle/kl": cmd.kl.item(), "fle/latent_std": latent_std.item()}
         loss = cmd.backprop
         if self.cfg.mi_coef > 0:
-            mi = self.latent_usage(extras["obs"], extras["z_g"], extras["agent"])
+            mi = self.latent_usage(extras["obs"], extras["z_g"], extras["agent"], extras.get("current"))
             loss = loss + mi.loss
             logs["fle/latent_mse"] = mi.mse.item()
         return loss, logs
 
-    def latent_usage(self, obs: torch.Tensor, z_g: torch.Tensor, agent: int | None):
+    def latent_usage(self, obs: torch.Tensor, z_g: torch.Tensor, agent: int | None, current=None):
         """The latent-usage term on the joint action a = pi(o, z_g), all N from the same z_g: its
         gradient reaches every decoder through its a_i (only agent ``agent``'s in a sequential
         step) and the regressor q_psi, never the critics (frozen here) nor the commander. Why not
@@ -236,11 +260,17 @@ class FLE(MADDPG):
         away the exploration the term is meant to keep; as in InfoGAN (a fixed code prior) and
         MAVEN (a latent policy trained on returns), the term trains the readers of the latent,
         not its distribution, which Eq. 9 and the KL set. Hence a second decoder pass on z_g
-        detached from phi."""
-        a = self.actor.decoder(obs, z_g)
-        if agent is not None:
-            own = self.eye[agent].view(1, -1, 1)
-            a = a.detach() + own * (a - a.detach())
+        detached from phi. In a sequential step the partners' actions are ``current``, their values
+        at this z_g (``own_policy``; computed here when not given), and only agent ``agent``'s
+        decoder runs with autograd."""
+        if agent is None:
+            a = self.actor.decoder(obs, z_g)
+        else:
+            if current is None:
+                with torch.no_grad():
+                    current = self.actor.decoder(obs, z_g)
+            own = self.actor.decoder.agent_forward(agent, obs[:, agent], z_g[:, agent])
+            a = current + self.eye[agent].view(1, -1, 1) * (own.unsqueeze(1) - current)
         b = obs.shape[0]
         target = z_g[:, 0] if self.shared_latent else z_g.reshape(b, -1)
         return latent_usage_loss(self.latent_regressor(obs.reshape(b, -1), a.reshape(b, -1)), target,

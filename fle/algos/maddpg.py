@@ -15,6 +15,7 @@ import math
 import numpy as np
 import torch
 from torch import nn
+from torch.optim.adam import adam
 
 from fle.config import Config
 from fle.losses import actor_loss, critic_loss, preactivation_penalty
@@ -163,6 +164,22 @@ class MADDPG(nn.Module):
             act, preact = actor(self.actor_input(obs), preact=True)
             return act, {"preact": preact}
         return actor(self.actor_input(obs)), {}
+
+    def own_policy(self, obs: torch.Tensor, agent: int):
+        """Agent ``agent``'s step of a sequential actor update: its action ``[B, act_dim]`` from
+        its own network alone, with the gradient; the joint action ``[B, N, act_dim]`` of the
+        current actors without it (None when the partners' actions come from the batch); the
+        extras (``preact`` of the agent's action, ``[B, 1, act_dim]``). The same values as
+        ``policy(obs, update=True)``, but no pass of the other N - 1 networks is differentiated."""
+        x = self.actor_input(obs)
+        joint = None
+        if self.cfg.others_actions == "policy":
+            with torch.no_grad():
+                joint = self.actor(x)
+        own = self.actor.group_forward(agent, x[:, agent], preact=self.wants_preact(True))
+        if isinstance(own, tuple):
+            return own[0], joint, {"preact": own[1].unsqueeze(1)}
+        return own, joint, {}
 
     def extra_actor_loss(self, extras: dict) -> tuple[torch.Tensor | float, dict]:
         """What the actor loss adds to Eq. 8, and its logs. ``extras``: the policy's, plus ``q_pi``,
@@ -331,16 +348,15 @@ class MADDPG(nn.Module):
         for i in range(n):
             part = slice(i * rows, (i + 1) * rows) if own else slice(None)
             obs = batch.obs[part]
-            new_act, extras = self.policy(obs, update=True)
-            partners = batch.act[part] if cfg.others_actions == "batch" else new_act.detach()
-            joint_act = partners + eye[i] * (new_act - partners)  # a_i from actor i, with its gradient
+            own_act, current, extras = self.own_policy(obs, i)
+            partners = batch.act[part] if cfg.others_actions == "batch" else current
+            joint_act = partners + eye[i] * (own_act.unsqueeze(1) - partners)  # a_i from actor i, with its gradient
             x = torch.cat([obs.reshape(obs.shape[0], -1), joint_act.reshape(obs.shape[0], -1)], -1)
             q_pi = self.critic.group_forward(i, x)  # [B, 1]: Q_i only
             a = actor_loss(q_pi)
             extra_loss, extra_logs = self.extra_actor_loss({**extras, "q_pi": q_pi, "obs": obs, "agent": i})
-            preact = {"preact": extras["preact"][:, i:i + 1]} if "preact" in extras else {}
             self.actor_opt.zero_grad(set_to_none=True)
-            (a.loss + extra_loss + self.preact_loss(preact)).backward()
+            (a.loss + extra_loss + self.preact_loss(extras)).backward()
             for p, acc in zip(shared, shared_grad):
                 if p.grad is not None:
                     acc += p.grad
@@ -431,8 +447,28 @@ class MADDPG(nn.Module):
 def step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: int) -> None:
     """``opt.step()`` that changes group ``g`` of ``nets`` only: the other groups keep their
     weights, their Adam moments and the step count, as if every agent had an optimiser of its
-    own (the authors' code). The networks' whole-flat tensors are restored after the step except
-    group g's slices; the caller adds one to the step count after its round of N steps."""
+    own (the authors' code); the caller adds one to the step count after its round of N steps.
+    Adam is elementwise, so its own kernel run on group g's slices (each a contiguous view of a
+    network's flat tensors) is exactly the full step restricted to them. The first step, before
+    Adam has made its state, steps everything and restores all but group g."""
+    if any("step" not in opt.state[net.flat] for net in nets):
+        first_step_one_group(opt, nets, g)
+        return
+    for net in nets:
+        if net.flat.grad is None:
+            continue
+        hp = next(group for group in opt.param_groups if any(p is net.flat for p in group["params"]))
+        state = opt.state[net.flat]
+        slices = lambda t: [v[g] for part in net.split(t) for v in part]  # noqa: E731
+        params = slices(net.flat.data)
+        adam(params, slices(net.flat.grad), slices(state["exp_avg"]), slices(state["exp_avg_sq"]), [],
+             [state["step"].clone() for _ in params], fused=hp["fused"], foreach=hp["foreach"],
+             amsgrad=hp["amsgrad"], beta1=hp["betas"][0], beta2=hp["betas"][1], lr=hp["lr"],
+             weight_decay=hp["weight_decay"], eps=hp["eps"], maximize=hp["maximize"],
+             decoupled_weight_decay=hp.get("decoupled_weight_decay", False))
+
+
+def first_step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: int) -> None:
     saved = []
     for net in nets:
         state = opt.state[net.flat]

@@ -7,7 +7,13 @@
    over this machine's measured matmul peak;
 4. memory: replay bytes per stored transition over one copy of (obs, action, reward, done);
 5. scaling: seconds per training step (one env step and one update) for N = 2, 5, 10, 20;
-6. collection: Multi-Walker frames per second in this process and in worker processes.
+6. collection: Multi-Walker frames per second in this process and in worker processes;
+7. agents updated in turn (``agent_updates: sequential``, FLE with partners from their policies
+   and the latent-usage term): time per update against the joint update, and against the
+   sequential step as first written (every agent's network differentiated at each agent's step,
+   Adam stepped whole and all but one group restored), for N = 2, 5, 10.
+
+``--items 1 7`` runs only those items.
 """
 
 from __future__ import annotations
@@ -246,6 +252,53 @@ def collection_rates(seconds: float) -> dict:
     return out
 
 
+def full_pass_reference(learner):
+    """Item 7's reference: ``learner`` stepping agent i in turn through the full joint pass (every
+    agent's network in the graph; the gradient still reaches agent i's alone)."""
+    def own_policy(obs, agent):
+        act, extras = learner.policy(obs, update=True)
+        if "preact" in extras:
+            extras["preact"] = extras["preact"][:, agent:agent + 1]
+        return act[:, agent], act.detach(), extras
+    learner.own_policy = own_policy
+    return learner
+
+
+def sequential_cost(seconds: float) -> dict:
+    from fle.algos import maddpg
+
+    sizes = {"actor_hidden": [64, 64], "critic_hidden": [64, 64], "batch_size": 128}  # configs/latent_study.yaml
+    over = {"others_actions": "policy", "mi_coef": 1.0}
+    out = {}
+    for n in (2, 5, 10):
+        def make(**kw):
+            cfg = build_config({"env": "turnplate", "agents": n, "algo": "fle", "commander_hidden": [64, 64],
+                                "grad_clip": None, **sizes, **over, **kw})
+            torch.manual_seed(0)
+            return ALGOS["fle"].cls(cfg, n, OBS_DIM, ACT_DIM, torch.device("cpu"))
+        joint, seq, ref = make(), make(agent_updates="sequential"), full_pass_reference(make(agent_updates="sequential"))
+        one, per_agent = random_batch(n, sizes["batch_size"]), random_batch(n, n * sizes["batch_size"])
+
+        def reference_step():
+            fast = maddpg.step_one_group
+            maddpg.step_one_group = maddpg.first_step_one_group  # whole step, then restore
+            try:
+                ref.update(per_agent)
+            finally:
+                maddpg.step_one_group = fast
+
+        rates = interleaved_rates({"joint": (lambda: joint.update(one), 1), "sequential": (lambda: seq.update(per_agent), 1),
+                                   "reference": (reference_step, 1)}, 3 * seconds)
+        ms = {k: 1e3 / v["best"] for k, v in rates.items()}
+        out[n] = {"ms_per_update": ms, "sequential_over_joint": ms["sequential"] / ms["joint"],
+                  "reference_over_sequential": slice_ratio(rates, "sequential", "reference")}
+        print(f"[7] {n} agents, ms per update: joint {ms['joint']:.1f}, sequential {ms['sequential']:.1f} "
+              f"({ms['sequential'] / ms['joint']:.2f}x the joint), first-written sequential {ms['reference']:.1f}: "
+              f"{out[n]['reference_over_sequential']['ratio']:.2f}x faster now (slice median "
+              f"{out[n]['reference_over_sequential']['ratio_median']:.2f}x)")
+    return out
+
+
 def main(argv: list[str]) -> int:
     p = ArgParser(prog="fle bench train", description=__doc__)
     p.add_argument("--json", help="write the results here")
@@ -257,24 +310,34 @@ def main(argv: list[str]) -> int:
     p.add_argument("--benchmarl-repeats", type=bounded(int, min=1), default=2,
                    help="alternating runs of each side for item 2; the best of each counts (default 2)")
     p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
+    p.add_argument("--items", type=bounded(int, min=1, max=7), nargs="+", default=list(range(1, 8)),
+                   help="the items to run (default: all, 1-7)")
     args = p.parse_args(argv)
+    items = set(args.items)
     torch.set_num_threads(args.threads)
     tune_allocator()  # for both sides alike: they run in this process
     result = {"machine": machine_info(), "settings": {"threads": args.threads, "seconds": args.seconds}}
-    plain = vs_plain_loop(args.seconds)
-    result["vs_plain_loop"] = plain
-    result["vs_plain_loop_ratio"] = min(v["ratio"] for v in plain.values())
-    flops = flops_efficiency(args.seconds)
-    result["flops"] = flops
-    result["flops_efficiency"] = flops["efficiency"]
-    mem = replay_bytes_ratio()
-    result["replay"] = mem
-    result["replay_bytes_ratio"] = mem["ratio"]
-    scaling = step_time_by_n(args.seconds)
-    result["step_time_by_n"] = scaling["seconds"]
-    result["update_flops_by_n"] = scaling["update_flops"]
-    result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
-    if not args.skip_benchmarl:
+    if 1 in items:
+        plain = vs_plain_loop(args.seconds)
+        result["vs_plain_loop"] = plain
+        result["vs_plain_loop_ratio"] = min(v["ratio"] for v in plain.values())
+    if 3 in items:
+        flops = flops_efficiency(args.seconds)
+        result["flops"] = flops
+        result["flops_efficiency"] = flops["efficiency"]
+    if 4 in items:
+        mem = replay_bytes_ratio()
+        result["replay"] = mem
+        result["replay_bytes_ratio"] = mem["ratio"]
+    if 5 in items:
+        scaling = step_time_by_n(args.seconds)
+        result["step_time_by_n"] = scaling["seconds"]
+        result["update_flops_by_n"] = scaling["update_flops"]
+    if 6 in items:
+        result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
+    if 7 in items:
+        result["sequential"] = sequential_cost(args.seconds)
+    if 2 in items and not args.skip_benchmarl:
         bm = vs_benchmarl(args.benchmarl_budget, args.threads, args.benchmarl_repeats)
         result["vs_benchmarl"] = bm
         result["vs_benchmarl_ratio_default"] = bm["default"]["ratio"]

@@ -5,8 +5,9 @@
                [--stats eval/turned,eval/passed] [--onset ALGO_OR_ARM]
 
 Every folder given is searched for run folders (those holding a ``config.yaml``); each run is
-read from its ``config.yaml``, ``run.json``, ``metrics.csv`` and, with ``--final eval``, its
-``eval.json``; a sweep's ``sweep.json`` names the runs it planned, so that one that never
+read from its ``config.yaml``, ``run.json``, ``metrics.csv``, with ``--final eval`` its
+``eval.json``, and ``inspect/heatmap.json`` where ``fle inspect heatmap`` wrote one at the run's
+final step (a heatmap of an earlier checkpoint is not the run's result); a sweep's ``sweep.json`` names the runs it planned, so that one that never
 started is listed too. The trainer is never imported (runs are data).
 
 Runs are grouped by **setting** (env, agents, env_preset) and **arm**: the algorithm plus those
@@ -22,7 +23,9 @@ Writes to ``--out`` (default: the first folder given):
 - ``summary.md``: per setting and arm, the final metric as mean ± standard error over the
   complete seeds (n), Welch's t-test against ``--baseline`` (t, degrees of freedom, two-sided
   p), the last evaluation's ``fle/z_spread`` and ``explore/action_std``, the games' success
-  stats (``--stats``), mode shares and within-run mode split; then the runs left out;
+  stats (``--stats``), mode shares and within-run mode split, and on the didactic scene the
+  heatmap's shares (both agents head for the same target; for target 1; for target 2); then the
+  runs left out;
 - ``summary.csv``: the same numbers, one row per (setting, arm); ``runs.csv``: one row per run;
 - ``curves.png``: the metric against ``--x``, mean ± s.e. band over seeds, one panel per
   setting (the paper's Figure 4 layout), and ``curves_<env>_n<agents>.png``, one per setting;
@@ -66,6 +69,8 @@ MODE_PREFIX = "eval/mode_"
 # Per-arm diagnostics at the last evaluation, tabulated and plotted where the runs log them
 # (``fle/z_spread`` only FLE runs: the spread of the action over samples of z_g).
 DIAGNOSTICS = ("fle/z_spread", "explore/action_std")
+# ``fle inspect heatmap``'s shares of latent samples (inspect/heatmap.json), per run.
+HEATMAP = ("same_target", "both_target_1", "both_target_2")
 PAPER_RESULTS = Path(__file__).with_name("paper_results.yaml")
 PAPER_ENV_PRESET = "paper"  # Table 1's settings are the envs' paper presets
 FLE = "fle"
@@ -107,6 +112,7 @@ class Run:
     rows: list[dict[str, str]]
     eval_json: dict | None
     point: dict[str, str] = field(default_factory=dict)  # the sweep point's settings, from its folder name
+    heatmap: dict | None = None  # inspect/heatmap.json, when it was made at the run's final step
 
     @property
     def setting(self) -> tuple[str, int, str]:
@@ -172,8 +178,12 @@ def read_run(path: Path) -> Run:
                 rows = list(csv.DictReader(fh))
         except (OSError, csv.Error, UnicodeDecodeError):
             raise ConfigError(f"'{path}/metrics.csv' cannot be read as CSV") from None
-    return Run(path, config, status.get("status", "unknown"), int(status.get("env_steps", 0)), rows,
-               read_json(path / "eval.json"), sweep_point(path, config["algo"]))
+    env_steps = int(status.get("env_steps", 0))
+    heatmap = read_json(path / "inspect" / "heatmap.json")
+    if heatmap is not None and (heatmap.get("env_steps") != env_steps or not isinstance(heatmap.get("shares"), dict)):
+        heatmap = None
+    return Run(path, config, status.get("status", "unknown"), env_steps, rows, read_json(path / "eval.json"),
+               sweep_point(path, config["algo"]), heatmap)
 
 
 def sweep_point(path: Path, algo: str) -> dict[str, str]:
@@ -365,6 +375,8 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
             shares = {m: final_value(r, MODE_PREFIX + m, source) for m in modes}
             row.update({MODE_PREFIX + m: v for m, v in shares.items()})
             row["split"] = within_run_split(shares, failure_modes)
+            row.update({f"heatmap/{h}": number(r.heatmap["shares"].get(h)) if r.heatmap else math.nan
+                        for h in HEATMAP})
             per_run.append((r, row))
             run_rows.append(row)
         done = [row for r, row in per_run if r.complete]
@@ -372,7 +384,7 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
         out = {"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": g.arm, "algo": g.algo,
                "seeds": len(finite(finals[g.setting, g.arm])), "incomplete": len(g.incomplete), "metric": metric}
         out["mean"], out["se"] = mean_se(finals[g.setting, g.arm])
-        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split"]:
+        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split", *(f"heatmap/{h}" for h in HEATMAP)]:
             out[f"{name} mean"], out[f"{name} se"] = mean_se(row[name] for row in done)
         out["point settings"] = g.point_settings()
         out["mixed settings"] = " ".join(g.mixed_settings())
@@ -410,7 +422,9 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
              "mean ± s.e. over seeds. Mode shares: each run's share of episodes from one fixed start, averaged "
              "over seeds; *split*: the within-policy mode split, the smaller coordinated mode's share of the "
              "run's successful episodes (0: it always gives the same answer, 0.5: half and half), averaged "
-             "over seeds."]
+             "over seeds. *same_target*, *both_target_1*, *both_target_2* (the didactic scene): "
+             "`fle inspect heatmap`'s shares of latent samples at the final step in which both agents head "
+             "for the same target, for target 1 and for target 2, averaged over the seeds that have one."]
     if baseline is not None:
         lines[0] += (f" *t*, *dof*, *p*: Welch's t-test (unequal variances, two-sided) of each arm's final "
                      f"`{metric}` against `{baseline}` in the same setting, over seeds; – where undefined "
@@ -424,11 +438,13 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
         shown = [d for d in DIAGNOSTICS if has(d)] + [s for s in stats if has(s)]
         shown_modes = [MODE_PREFIX + m for m in modes if has(MODE_PREFIX + m)]
         shown += shown_modes + (["split"] if shown_modes else [])
+        shown += [f"heatmap/{h}" for h in HEATMAP if has(f"heatmap/{h}")]
         presets = len({r["env_preset"] for r in rows}) > 1
         arm_head = "arm" if any(r["arm"] != r["algo"] for r in rows) else "algo"
         test = ["t", "dof", "p"] if baseline is not None else []
         head = ["agents", *(["env_preset"] if presets else []), arm_head, "seeds", metric, *test,
-                *(n.removeprefix("eval/").removeprefix("fle/").removeprefix("explore/") for n in shown)]
+                *(n.removeprefix("eval/").removeprefix("fle/").removeprefix("explore/").removeprefix("heatmap/")
+                  for n in shown)]
         lines += ["", f"## {env}", "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
         for r in rows:
             seeds = f"{r['seeds']}" + (f" (+{r['incomplete']} incomplete)" if r["incomplete"] else "")

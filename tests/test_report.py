@@ -193,6 +193,26 @@ def test_report_names_arms_from_point_folders_and_measures_the_mode_split(sweep,
     assert rows["two_cars", 2, "fle"]["mixed settings"] == ""  # the two arms are not averaged together
 
 
+def test_report_averages_the_heatmap_shares_made_at_the_final_step(sweep, tmp_path):
+    """``inspect/heatmap.json`` of each seed, averaged per arm; one made at an earlier checkpoint
+    (env_steps 10, not the run's 25) is not the run's result and is left out."""
+    ww2 = sweep / "env=waterworld,agents=2"
+    for seed, (same, t1, steps) in enumerate([(0.9, 0.6, 25), (0.5, 0.1, 25), (0.0, 0.0, 10)]):
+        folder = ww2 / "fle" / f"s{seed}" / "inspect"
+        folder.mkdir()
+        shares = {"same_target": same, "both_target_1": t1, "both_target_2": same - t1, "split": 1 - same}
+        (folder / "heatmap.json").write_text(json.dumps({"env_steps": steps, "shares": shares}))
+    rows = report(sweep, tmp_path / "out", "--baseline", "maddpg")
+    fle = rows["waterworld", 2, "fle"]
+    assert float(fle["heatmap/same_target mean"]) == pytest.approx(0.7)
+    assert float(fle["heatmap/same_target se"]) == pytest.approx(0.2)  # std([0.9, 0.5]) / sqrt(2)
+    assert float(fle["heatmap/both_target_1 mean"]) == pytest.approx(0.35)
+    assert float(fle["heatmap/both_target_2 mean"]) == pytest.approx(0.35)
+    assert rows["waterworld", 2, "maddpg"]["heatmap/same_target mean"] == ""
+    table = (tmp_path / "out" / "summary.md").read_text()
+    assert "| same_target | both_target_1 | both_target_2 |" in table and "0.70 ± 0.20" in table
+
+
 def test_report_lists_failed_missing_and_unevaluated_runs(sweep, tmp_path, capsys):
     report(sweep, tmp_path / "out")
     table = (tmp_path / "out" / "summary.md").read_text()

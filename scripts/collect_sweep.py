@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import shutil
 import sys
@@ -24,6 +23,8 @@ from importlib import metadata
 from pathlib import Path
 
 import yaml
+
+from fle.bench.common import machine_info
 
 PER_RUN = ("metrics.csv", "run.json", "config.yaml")
 
@@ -53,6 +54,7 @@ def cpu_model() -> str:
 
 
 def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
+    machine = machine_info()  # the benchmarks' description, without its date (the sweep's own is kept)
     versions = {}
     for pkg in ("torch", "numpy", "ray", "pettingzoo", "gymnasium"):
         try:
@@ -60,8 +62,8 @@ def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
         except metadata.PackageNotFoundError:
             versions[pkg] = None
     return {"commit": commit, "started": sweep.get("started"), "sweep_wall_s": sweep.get("wall_s"),
-            "runs": len(runs), "machine": {"cpu": cpu_model(), "cpu_count": os.cpu_count(), "gpu": None,
-                                           "platform": platform.platform(), "python": platform.python_version()},
+            "runs": len(runs), "machine": {"cpu": cpu_model(), "gpu": None, **{k: machine[k] for k in (
+                "cpu_count", "platform", "python")}},
             "versions": versions, "torch_threads_per_run": 1}
 
 

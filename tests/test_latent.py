@@ -18,7 +18,7 @@ from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
 from fle.config import ConfigError, build_config
 from fle.figures import panel_limits
-from fle.losses import preactivation_penalty
+from fle.losses import latent_usage_loss, preactivation_penalty
 from fle.nets import GroupedMLP, clip_grad_norm_per_group
 
 from test_algos import ACT, B, N, OBS, make  # the tiny learners of the gradient-flow tests
@@ -284,6 +284,16 @@ def test_sequential_fle_steps_the_commander_once_per_round_with_eq9_gradient():
         assert learner.actor_opt.state[learner.actor.decoder.head.flat]["step"].item() == 1
 
 
+def fix_log_var(learner, log_var: float) -> None:
+    """Both commanders' log sigma^2 head set to ``log_var`` at every state (mu still depends on s);
+    -40 makes z_g = mu, a deterministic latent."""
+    with torch.no_grad():
+        for cmd in (learner.actor.commander, learner.actor_target.commander):
+            weights, biases = cmd.net.split(cmd.net.flat)
+            weights[-1][..., cmd.latent_dim:] = 0.0
+            biases[-1][..., cmd.latent_dim:] = log_var
+
+
 def test_sequential_fle_with_a_deterministic_latent_equals_joint():
     """With sigma ~ 0 (log_var = -40) every pass sees z_g = mu, so agents in turn with batch
     partners must give the joint update exactly: the commander's gradient is the mean over the
@@ -291,11 +301,7 @@ def test_sequential_fle_with_a_deterministic_latent_equals_joint():
     common = {"others_actions": "batch", "grad_clip": None, "actor_lr": 1e-2, "commander_lr": 1e-2}
     joint, seq = make("fle", **common), make("fle", agent_updates="sequential", agent_batch="shared", **common)
     for learner in (joint, seq):
-        with torch.no_grad():
-            for cmd in (learner.actor.commander, learner.actor_target.commander):
-                weights, biases = cmd.net.split(cmd.net.flat)
-                weights[-1][..., cmd.latent_dim:] = 0.0
-                biases[-1][..., cmd.latent_dim:] = -40.0
+        fix_log_var(learner, -40.0)
     before = [p.detach().clone() for p in joint.actor.commander.parameters()]
     for k in range(2):
         joint.update(batch(seed=k))
@@ -323,6 +329,53 @@ def test_latent_usage_term_reaches_decoders_and_regressor_never_critics_nor_comm
     assert all(g is not None and g.abs().sum() > 0 for g in grads_of(learner.latent_regressor))
     assert all(g is None or g.abs().sum() == 0 for g in grads_of(learner.actor.commander))
     assert all(g is None for g in grads_of(learner.critic))
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_update_descends_the_latent_usage_term_for_the_regressor(agent_updates):
+    """The regressor q_psi is trained to recover z_g (its gradient at the optimiser step is that of
+    +mi_coef * MSE, not its negative), checked with a deterministic latent (z_g = mu), where the
+    term's inputs are known: a = pi(o, mu) at the actors before the update."""
+    # actor_lr ~ 0: in turn, agent 2's pass must see the same a as agent 1's (the round averages them)
+    learner = make("fle", mi_coef=0.7, grad_clip=None, agent_updates=agent_updates, agent_batch="shared",
+                   actor_lr=1e-12)
+    fix_log_var(learner, -40.0)
+    b = batch()
+    reg = learner.latent_regressor
+    with torch.no_grad():
+        mu = learner.actor.commander(b.obs.reshape(B, -1))[0]
+        a = learner.actor.decoder(b.obs, mu.unsqueeze(1).expand(-1, N, -1))
+    want = torch.autograd.grad(latent_usage_loss(reg(b.obs.reshape(B, -1), a.reshape(B, -1)), mu, 0.7).loss,
+                               list(reg.parameters()))
+    seen = []
+    step = learner.actor_opt.step
+
+    def spy(*args, **kw):
+        if all(p.grad is not None for p in reg.parameters()):
+            seen.append([p.grad.clone() for p in reg.parameters()])
+        return step(*args, **kw)
+
+    learner.actor_opt.step = spy
+    learner.update(b)
+    assert len(seen) == 1
+    for got, w in zip(seen[0], want):
+        assert torch.allclose(got, w, atol=1e-6, rtol=1e-4)
+
+
+def test_logged_latent_std_is_the_commanders_sigma():
+    learner = make("fle", grad_clip=None)
+    fix_log_var(learner, 2 * math.log(0.3))
+    assert learner.update(batch())["fle/latent_std"] == pytest.approx(0.3, rel=1e-5)
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_no_latent_regressor_without_the_latent_usage_term(agent_updates):
+    learner = make("fle", agent_updates=agent_updates)
+    assert not hasattr(learner, "latent_regressor")
+    assert sum(len(g["params"]) for g in learner.actor_opt.param_groups) == len(list(learner.actor.parameters()))
+    logs = learner.update(batch(rows=N * B if agent_updates == "sequential" else B))
+    assert "fle/latent_mse" not in learner.log_columns() and "fle/latent_mse" not in logs
+    assert [id(m) for m in learner.shared_modules()] == [id(learner.actor.commander.net)]  # nothing else shared
 
 
 @pytest.mark.parametrize("algo,over", [("maddpg", {}), ("fle", {}), ("fle", {"share_local_latent": True}),
@@ -648,15 +701,17 @@ def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
     assert stats.std() == pytest.approx(0.0, abs=1e-7)  # a constant offset is no exploration
 
 
-@pytest.mark.parametrize("algo", list(ALGOS))
-def test_log_columns_name_what_update_returns(algo):
+@pytest.mark.parametrize("algo,agent_updates", [(a, "joint") for a in ALGOS] +
+                         [(a, "sequential") for a in ALGOS if a != "ps_ddpg"])
+def test_log_columns_name_what_update_returns(algo, agent_updates):
     """metrics.csv's columns are the learner's log_columns(): every key update() returns is one,
     and every one is either such a key, the exploration size or a latent diagnostic."""
     from fle.algos.fle import LATENT_COLUMNS
 
     over = {"mi_coef": 1.0} if algo.startswith("fle") else {}
-    learner = make(algo, **over)
-    logs = learner.update(batch())
+    learner = make(algo, agent_updates=agent_updates, **over)
+    rows = N * B if agent_updates == "sequential" else B
+    logs = learner.update(batch(rows=rows))
     columns = learner.log_columns()
     assert set(logs) <= set(columns)
     assert set(columns) - set(logs) <= {"explore/action_std", *LATENT_COLUMNS}

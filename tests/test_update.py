@@ -308,6 +308,26 @@ def test_global_clip_scales_every_actor_gradient_by_one_factor(algo):
         assert torch.allclose(p.grad, g * CLIP / (total + 1e-6), rtol=1e-5, atol=1e-8)
 
 
+@pytest.mark.parametrize("scope", ["global", "per_agent", None])
+def test_a_sequential_step_clips_the_agents_own_networks_by_scope(scope):
+    """``clip_actor_nets`` on the per-agent networks, as each agent's step in a round calls it:
+    all of them by one norm (global), each agent's by its own (per agent), untouched without
+    clipping."""
+    over = {"grad_clip": CLIP, "grad_clip_scope": scope} if scope else {"grad_clip": None}
+    learner = make("fle", **over)
+    own = learner.per_agent_nets()
+    assert len(own) == 2  # pi_theta1 and pi_theta2 of Eq. 6
+    before = big_gradients([net.flat for net in own])
+    norms = agent_norms(own)
+    learner.clip_actor_nets(own)
+    if scope == "per_agent":
+        assert torch.allclose(agent_norms(own), norms * (CLIP / (norms + 1e-6)).clamp(max=1.0), rtol=1e-5)
+        return
+    factor = CLIP / (norm_of(before) + 1e-6) if scope == "global" else 1.0
+    for net, g in zip(own, before):
+        assert torch.allclose(net.flat.grad, g * factor, rtol=1e-5, atol=1e-8)
+
+
 @pytest.mark.parametrize("scope", ["global", "per_agent"])
 def test_shared_networks_after_a_sequential_round_are_clipped_by_scope(scope):
     """Agents in turn: the shared networks (commander, latent regressor) step once after the

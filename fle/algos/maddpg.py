@@ -388,43 +388,37 @@ class MADDPG(nn.Module):
         return [m for m in self.actor.modules() if isinstance(m, GroupedMLP) and m.n_groups == self.n_agents]
 
     # -- gradient clipping (grad_clip, grad_clip_scope) -----------------------------------------
-    def clip_critic(self) -> None:
+    def clip(self, own: list[GroupedMLP], shared: list[nn.Module]) -> None:
+        """``grad_clip`` by ``grad_clip_scope`` over networks with one group of weights per agent
+        (``own``) and networks all agents share: 'global', all of them by one norm; 'per_agent'
+        (the authors' code: an optimiser per agent), agent i's groups of ``own`` together by their
+        own norm, and each shared network alone."""
         if self.cfg.grad_clip is None:
             return
-        if self.cfg.grad_clip_scope == "per_agent" and self.critic.n_groups == self.n_agents:
-            clip_grad_norm_per_group([self.critic], self.cfg.grad_clip)
-        else:
-            nn.utils.clip_grad_norm_(list(self.critic.parameters()), self.cfg.grad_clip)
+        if self.cfg.grad_clip_scope == "global":
+            nn.utils.clip_grad_norm_([p for m in (*own, *shared) for p in m.parameters()], self.cfg.grad_clip)
+            return
+        if own:
+            clip_grad_norm_per_group(own, self.cfg.grad_clip)
+        for m in shared:
+            nn.utils.clip_grad_norm_(list(m.parameters()), self.cfg.grad_clip)
+
+    def clip_critic(self) -> None:
+        """The critics: one per agent, or one shared (PS-DDPG's local critic)."""
+        per_agent = self.critic.n_groups == self.n_agents
+        self.clip([self.critic] if per_agent else [], [] if per_agent else [self.critic])
 
     def clip_actor(self) -> None:
-        """Global: every parameter of the actor optimiser together. Per agent: agent i's own
-        networks together, each shared network alone."""
-        if self.cfg.grad_clip is None:
-            return
-        if self.cfg.grad_clip_scope == "global":
-            nn.utils.clip_grad_norm_([p for g in self.actor_opt.param_groups for p in g["params"]], self.cfg.grad_clip)
-            return
-        self.clip_actor_nets(self.per_agent_nets())
-        self.clip_shared()
+        """Every network of the actor optimiser (``per_agent_nets`` and ``shared_modules``)."""
+        self.clip(self.per_agent_nets(), self.shared_modules())
 
     def clip_actor_nets(self, nets: list[GroupedMLP]) -> None:
-        if self.cfg.grad_clip is None:
-            return
-        if self.cfg.grad_clip_scope == "per_agent":
-            clip_grad_norm_per_group(nets, self.cfg.grad_clip)
-        else:
-            nn.utils.clip_grad_norm_([net.flat for net in nets], self.cfg.grad_clip)
+        """One agent's step in a sequential round: the per-agent networks."""
+        self.clip(nets, [])
 
     def clip_shared(self) -> None:
-        """Each shared module of the actor optimiser on its own (``shared_modules``)."""
-        if self.cfg.grad_clip is None:
-            return
-        modules = self.shared_modules()
-        if self.cfg.grad_clip_scope == "global":
-            nn.utils.clip_grad_norm_([p for m in modules for p in m.parameters()], self.cfg.grad_clip)
-            return
-        for m in modules:
-            nn.utils.clip_grad_norm_(list(m.parameters()), self.cfg.grad_clip)
+        """After a sequential round: the shared networks, stepped once."""
+        self.clip([], self.shared_modules())
 
     def shared_modules(self) -> list[nn.Module]:
         """Networks of the actor optimiser that all agents share (none in MADDPG; a shared actor

@@ -312,3 +312,35 @@ def test_onset_finds_the_first_evaluation_above_the_first_by_hand(tmp_path):
     assert rows[2, 30.0]["above_first"] == "True" and rows[5, 20.0]["above_first"] == "False"
     text = (out / "onset.md").read_text()
     assert "onset: 30 env_steps" in text and "no onset within 20 env_steps" in text
+
+
+def test_latent_seeds_ranks_early_exploration_against_the_final_return(tmp_path):
+    """scripts/latent_seeds.py (docs/latent.md, "What separates the runs that learn"): the early
+    window's mean action std per run, Spearman's rho against the final return (1 for a monotone
+    relation, -1 reversed), and the runs that learned, per algorithm and per arm."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("latent_seeds", ROOT / "scripts" / "latent_seeds.py")
+    seeds = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(seeds)
+    root = tmp_path / "sweep"
+    point = "env=turnplate,agents=5"
+    for seed, (final, std) in enumerate([(1.0, 0.1), (2.0, 0.3), (3.0, 0.5), (4.0, 0.7)]):
+        write_run(root, point, "fle", seed, final, "turnplate", 5, z_spread=0.2, action_std=std)
+        write_run(root, point, "maddpg", seed, final, "turnplate", 5, action_std=1.0 - std)
+    out = tmp_path / "out"
+    assert seeds.main([str(root), "--env", "turnplate", "--agents", "5", "--learned-stat", "eval/return_mean",
+                       "--learned-at", "2.5", "--early", "20", "--out", str(out)]) == 0
+    with open(out / "seeds.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    fle = [r for r in rows if r["algo"] == "fle"]
+    # rows at 10 (action std 9.0) and 20 (the run's own) are in the window, 25 is not
+    assert [float(r["early explore/action_std"]) for r in fle] == pytest.approx([4.55, 4.65, 4.75, 4.85])
+    assert [r["learned"] for r in fle] == ["False", "False", "True", "True"]
+    stats = {(s["algo"], s["predictor"]): s for s in seeds.analyse(seeds.run_rows(
+        [g for g in seeds.group_runs(seeds.find_runs([str(root)])[0])],
+        Namespace(learned_stat="eval/return_mean", learned_at=2.5, early=20)))}
+    assert stats["fle", "early explore/action_std"]["rho"] == pytest.approx(1.0)
+    assert stats["maddpg", "early explore/action_std"]["rho"] == pytest.approx(-1.0)
+    assert ("fle", "first-eval fle/z_spread") not in {k for k, s in stats.items() if not math.isnan(s["rho"])}
+    assert "| `fle` | 4 | 2 | 2.50 ± 0.65 |" in (out / "seeds.md").read_text()

@@ -1,5 +1,6 @@
-"""Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json and
-resolved config.yaml (no checkpoints, replay data or TensorBoard files), with the points'
+"""Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json,
+resolved config.yaml and, where `fle inspect heatmap` made one, inspect/heatmap.json without its
+per-sample arrays (no checkpoints, replay data or TensorBoard files), with the points'
 point.yaml and the sweep's sweep.json, under RESULTS_DIR/runs (so that `fle report
 RESULTS_DIR/runs` reads them as it read the sweep), and RESULTS_DIR/provenance.json (commit,
 machine, releases, wall time). Absolute paths become paths relative to the sweep folder's
@@ -26,7 +27,10 @@ import yaml
 
 from fle.bench.common import machine_info
 
-PER_RUN = ("metrics.csv", "run.json", "config.yaml")
+PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json")
+# ``fle inspect heatmap``'s per-sample arrays (1000 actions and next positions) stay with the run;
+# the copy keeps what ``fle report`` reads (its step, shares, cosines) and the scene.
+HEATMAP_ARRAYS = ("actions", "next_positions")
 
 
 def relative(text: str, roots: list[Path]) -> str:
@@ -95,6 +99,12 @@ def main(argv: list[str]) -> int:
                 cfg = yaml.safe_load((src / name).read_text())
                 cfg["out"] = relative(str(cfg.get("out", "")), roots)
                 (dst / name).write_text(yaml.safe_dump(cfg, sort_keys=False))
+            elif name == "inspect/heatmap.json":
+                heatmap = json.loads((src / name).read_text())
+                heatmap = {k: v for k, v in heatmap.items() if k not in HEATMAP_ARRAYS}
+                heatmap["run"] = relative(str(heatmap.get("run", "")), roots)
+                (dst / "inspect").mkdir(exist_ok=True)
+                (dst / name).write_text(json.dumps(heatmap) + "\n")
             else:
                 shutil.copyfile(src / name, dst / name)
     for point in {r["point"] for r in rows}:  # each grid point's settings, once

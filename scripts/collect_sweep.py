@@ -40,6 +40,13 @@ def relative(text: str, roots: list[Path]) -> str:
     return text
 
 
+def command_arg(arg: str, roots: list[Path]) -> str:
+    """A sweep command's argument without machine paths: relative to the sweep's parent, or, for
+    a path elsewhere (a spec read from a frozen copy of the package), its file name."""
+    arg = relative(arg, roots)
+    return Path(arg).name if Path(arg).is_absolute() else arg
+
+
 def sweep_roots(folder: Path, sweep: dict) -> list[Path]:
     """The folder read now and the one the sweep wrote (its ``--out``: a copied sweep names the original)."""
     command = sweep.get("command", [])
@@ -111,7 +118,7 @@ def main(argv: list[str]) -> int:
         if (root / point / "point.yaml").is_file():
             shutil.copyfile(root / point / "point.yaml", args.out / "runs" / point / "point.yaml")
     sweep = {**sweep, "runs": rows,
-             "command": [relative(a, roots) for a in sweep.get("command", [])]}
+             "command": [command_arg(a, roots) for a in sweep.get("command", [])]}
     # beside the runs, as in the sweep folder: `fle report RESULTS_DIR/runs` reads them as it read the sweep
     (args.out / "runs" / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
     (args.out / "provenance.json").write_text(

@@ -7,8 +7,8 @@
 Every folder given is searched for run folders (those holding a ``config.yaml``); each run is
 read from its ``config.yaml``, ``run.json``, ``metrics.csv``, with ``--final eval`` its
 ``eval.json``, and ``inspect/heatmap.json`` where ``fle inspect heatmap`` wrote one at the run's
-final step (a heatmap of an earlier checkpoint is not the run's result); a sweep's ``sweep.json`` names the runs it planned, so that one that never
-started is listed too. The trainer is never imported (runs are data).
+final step (a heatmap of an earlier checkpoint is not the run's result); a sweep's
+``sweep.json`` names the runs it planned, so that one that never started is listed too. The trainer is never imported (runs are data).
 
 Runs are grouped by **setting** (env, agents, env_preset) and **arm**: the algorithm plus those
 settings of the run's sweep point, read from the point's folder name
@@ -384,7 +384,8 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
         out = {"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": g.arm, "algo": g.algo,
                "seeds": len(finite(finals[g.setting, g.arm])), "incomplete": len(g.incomplete), "metric": metric}
         out["mean"], out["se"] = mean_se(finals[g.setting, g.arm])
-        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split", *(f"heatmap/{h}" for h in HEATMAP)]:
+        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split",
+                     *(f"heatmap/{h}" for h in HEATMAP)]:
             out[f"{name} mean"], out[f"{name} se"] = mean_se(row[name] for row in done)
         out["point settings"] = g.point_settings()
         out["mixed settings"] = " ".join(g.mixed_settings())

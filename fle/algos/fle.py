@@ -14,7 +14,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from fle.algos.maddpg import MADDPG, make_mlp
+from fle.algos.maddpg import MADDPG, make_mlp, split_preact
 from fle.diagnostics import LATENT_COLUMNS
 from fle.losses import commander_loss, latent_usage_loss, scale_grad
 from fle.nets import GroupedMLP
@@ -235,10 +235,8 @@ class FLE(MADDPG):
         if self.cfg.mi_coef > 0:
             extras["z_g"], extras["current"] = z_g.detach(), current
         z_own = scale_grad(z_g[:, agent], self.latent_grad_scale)
-        own = decoder.agent_forward(agent, obs[:, agent], z_own, preact=self.wants_preact(True))
-        if isinstance(own, tuple):
-            return own[0], current, {**extras, "preact": own[1].unsqueeze(1)}
-        return own, current, extras
+        own, preact = split_preact(decoder.agent_forward(agent, obs[:, agent], z_own, preact=self.wants_preact(True)))
+        return own, current, {**extras, **preact}
 
     def extra_actor_loss(self, extras: dict):
         cmd = commander_loss(extras["q_pi"], extras["mu"], extras["log_var"], self.cfg.beta)

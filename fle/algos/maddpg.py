@@ -176,10 +176,8 @@ class MADDPG(nn.Module):
         if self.cfg.others_actions == "policy":
             with torch.no_grad():
                 joint = self.actor(x)
-        own = self.actor.group_forward(agent, x[:, agent], preact=self.wants_preact(True))
-        if isinstance(own, tuple):
-            return own[0], joint, {"preact": own[1].unsqueeze(1)}
-        return own, joint, {}
+        own, extras = split_preact(self.actor.group_forward(agent, x[:, agent], preact=self.wants_preact(True)))
+        return own, joint, extras
 
     def extra_actor_loss(self, extras: dict) -> tuple[torch.Tensor | float, dict]:
         """What the actor loss adds to Eq. 8, and its logs. ``extras``: the policy's, plus ``q_pi``,
@@ -436,6 +434,15 @@ class MADDPG(nn.Module):
         self.critic_opt.load_state_dict(s["critic_opt"])
         self.actor_opt.load_state_dict(s["actor_opt"])
         self.reward_std.load_state_dict(s["reward_std"])
+
+
+def split_preact(out) -> tuple[torch.Tensor, dict]:
+    """One agent's ``group_forward`` result (with ``preact``, a pair) -> its action ``[B, act_dim]``
+    and the extras of the actor loss (``preact`` as ``[B, 1, act_dim]``, agent i's slice of the
+    joint pass's)."""
+    if isinstance(out, tuple):
+        return out[0], {"preact": out[1].unsqueeze(1)}
+    return out, {}
 
 
 def step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: int) -> None:

@@ -276,7 +276,8 @@ def sequential_cost(seconds: float) -> dict:
                                 "grad_clip": None, **sizes, **over, **kw})
             torch.manual_seed(0)
             return ALGOS["fle"].cls(cfg, n, OBS_DIM, ACT_DIM, torch.device("cpu"))
-        joint, seq, ref = make(), make(agent_updates="sequential"), full_pass_reference(make(agent_updates="sequential"))
+        joint, seq = make(), make(agent_updates="sequential")
+        ref = full_pass_reference(make(agent_updates="sequential"))
         one, per_agent = random_batch(n, sizes["batch_size"]), random_batch(n, n * sizes["batch_size"])
 
         def reference_step():
@@ -287,7 +288,8 @@ def sequential_cost(seconds: float) -> dict:
             finally:
                 maddpg.step_one_group = fast
 
-        rates = interleaved_rates({"joint": (lambda: joint.update(one), 1), "sequential": (lambda: seq.update(per_agent), 1),
+        rates = interleaved_rates({"joint": (lambda: joint.update(one), 1),
+                                   "sequential": (lambda: seq.update(per_agent), 1),
                                    "reference": (reference_step, 1)}, 3 * seconds)
         ms = {k: 1e3 / v["best"] for k, v in rates.items()}
         out[n] = {"ms_per_update": ms, "sequential_over_joint": ms["sequential"] / ms["joint"],

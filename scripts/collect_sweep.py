@@ -10,6 +10,13 @@ parent, so that nothing names the machine it ran on.
     python scripts/collect_sweep.py runs/table1 results/figure4 --commit 433be83 \\
         --points env=waterworld,agents=5 env=multiwalker,agents=2
 
+A sweep run in parts (each part its own `fle sweep` command, e.g. one setting at a time, or
+from another commit) is collected from the parts' sweep.json files, oldest first, and each
+point's commit is named by its settings:
+
+    python scripts/collect_sweep.py runs/latent results/latent --commit 3b5d69b \\
+        --commit env=two_cars,agents=8@8ed03d8 --index part1.json part2.json runs/latent/sweep.json
+
 Run it after `fle report SWEEP_DIR --out RESULTS_DIR`, which writes the tables and plots.
 """
 
@@ -49,9 +56,9 @@ def command_arg(arg: str, roots: list[Path]) -> str:
 
 def sweep_roots(folder: Path, sweep: dict) -> list[Path]:
     """The folder read now and the one the sweep wrote (its ``--out``: a copied sweep names the original)."""
-    command = sweep.get("command", [])
-    out = [Path(command[i + 1]) for i, a in enumerate(command[:-1]) if a == "--out"]
-    return [folder.resolve(), *(p for p in out if p.is_absolute())]
+    commands = [sweep.get("command", []), *(part.get("command", []) for part in sweep.get("parts", []))]
+    out = {Path(c[i + 1]) for c in commands for i, a in enumerate(c[:-1]) if a == "--out"}
+    return [folder.resolve(), *sorted(p for p in out if p.is_absolute())]
 
 
 def cpu_model() -> str:
@@ -64,7 +71,39 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
-def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
+def merge_parts(parts: list[dict]) -> dict:
+    """One sweep.json from the parts of one sweep, oldest first: each run's row from the part that
+    last did something to it (a part that skipped a complete run says nothing new about it)."""
+    rows: dict[str, dict] = {}
+    for part in parts:
+        for r in part["runs"]:
+            if r["path"] not in rows or r.get("action") != "skip":
+                rows[r["path"]] = r
+    if len(parts) == 1:
+        return parts[0]
+    meta = [{k: v for k, v in part.items() if k != "runs"} for part in parts]
+    return {"command": parts[-1].get("command", []), "started": meta[0].get("started"),
+            "wall_s": round(sum(m.get("wall_s") or 0.0 for m in meta), 1),
+            "interrupted": parts[-1].get("interrupted", False), "parts": meta, "runs": list(rows.values())}
+
+
+def parse_commits(values: list[str]) -> list[tuple[set[str], str]]:
+    """``--commit C`` (every run) and ``--commit SETTINGS@C`` (the points that have all of the
+    comma-separated settings), the last match winning: [(settings, commit), ...]."""
+    out = []
+    for v in values:
+        settings, _, commit = v.rpartition("@")
+        out.append((set(settings.split(",")) - {""}, commit))
+    return out
+
+
+def commit_of(point: str, commits: list[tuple[set[str], str]]) -> str | None:
+    have = set(point.split(","))
+    found = [c for settings, c in commits if settings <= have]
+    return found[-1] if found else None
+
+
+def provenance(sweep: dict, commit: str | dict[str, list[str]], runs: list[str]) -> dict:
     machine = machine_info()  # the benchmarks' description, without its date (the sweep's own is kept)
     versions = {}
     for pkg in ("torch", "numpy", "ray", "pettingzoo", "gymnasium"):
@@ -72,7 +111,8 @@ def provenance(sweep: dict, commit: str, runs: list[str]) -> dict:
             versions[pkg] = metadata.version(pkg)
         except metadata.PackageNotFoundError:
             versions[pkg] = None
-    return {"commit": commit, "started": sweep.get("started"), "sweep_wall_s": sweep.get("wall_s"),
+    which = {"commit": commit} if isinstance(commit, str) else {"commits": commit}
+    return {**which, "started": sweep.get("started"), "sweep_wall_s": sweep.get("wall_s"),
             "runs": len(runs), "machine": {"cpu": cpu_model(), "gpu": None, **{k: machine[k] for k in (
                 "cpu_count", "platform", "python")}},
             "versions": versions, "torch_threads_per_run": 1}
@@ -82,12 +122,21 @@ def main(argv: list[str]) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("sweep", type=Path)
     p.add_argument("out", type=Path)
-    p.add_argument("--commit", required=True, help="the commit of the package the runs were made with")
+    p.add_argument("--commit", required=True, action="append",
+                   help="the commit of the package the runs were made with; SETTINGS@COMMIT for the "
+                        "points with all of these comma-separated settings (repeatable, the last match wins)")
+    p.add_argument("--index", nargs="+", type=Path,
+                   help="the sweep.json of each part of the sweep, oldest first (default: SWEEP/sweep.json)")
     p.add_argument("--points", nargs="*", help="only these point folders (default: all)")
     args = p.parse_args(argv)
-    index = args.sweep / "sweep.json"
-    if index.is_file():
-        sweep = json.loads(index.read_text())
+    commits = parse_commits(args.commit)
+    indexes = args.index or [args.sweep / "sweep.json"]
+    missing = [str(i) for i in indexes if not i.is_file()]
+    if args.index and missing:
+        print(f"collect_sweep: --index {missing[0]}: no such file", file=sys.stderr)
+        return 2
+    if not missing:
+        sweep = merge_parts([json.loads(i.read_text()) for i in indexes])
     elif args.sweep.is_dir():  # run folders made without a sweep (e.g. resumed by hand): every one found
         found = sorted(p.parent.relative_to(args.sweep) for p in args.sweep.rglob("config.yaml"))
         sweep = {"runs": [{"path": str(p), "point": str(p.parent.parent)} for p in found]}
@@ -95,6 +144,15 @@ def main(argv: list[str]) -> int:
         print(f"collect_sweep: '{args.sweep}' is not a folder", file=sys.stderr)
         return 2
     rows = [r for r in sweep["runs"] if not args.points or r["point"] in args.points]
+    unnamed = sorted({r["point"] for r in rows if commit_of(r["point"], commits) is None})
+    if unnamed:
+        print(f"collect_sweep: no --commit names the commit of point '{unnamed[0]}'; give a plain "
+              f"--commit C for every point, or SETTINGS@C", file=sys.stderr)
+        return 2
+    rows = [{**r, "commit": commit_of(r["point"], commits)} for r in rows]
+    by_commit: dict[str, list[str]] = {}
+    for point in sorted({r["point"] for r in rows}):
+        by_commit.setdefault(commit_of(point, commits), []).append(point)
     root, roots = args.sweep, sweep_roots(args.sweep, sweep)
     for r in rows:
         src, dst = root / r["path"], args.out / "runs" / r["path"]
@@ -119,10 +177,14 @@ def main(argv: list[str]) -> int:
             shutil.copyfile(root / point / "point.yaml", args.out / "runs" / point / "point.yaml")
     sweep = {**sweep, "runs": rows,
              "command": [command_arg(a, roots) for a in sweep.get("command", [])]}
+    if "parts" in sweep:
+        sweep["parts"] = [{**m, "command": [command_arg(a, roots) for a in m.get("command", [])]}
+                          for m in sweep["parts"]]
     # beside the runs, as in the sweep folder: `fle report RESULTS_DIR/runs` reads them as it read the sweep
     (args.out / "runs" / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
     (args.out / "provenance.json").write_text(
-        json.dumps(provenance(sweep, args.commit, [r["path"] for r in rows]), indent=1) + "\n")
+        json.dumps(provenance(sweep, next(iter(by_commit)) if len(by_commit) == 1 else by_commit,
+                              [r["path"] for r in rows]), indent=1) + "\n")
     print(f"{len(rows)} runs from {args.sweep} -> {args.out}")
     return 0
 

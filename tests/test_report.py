@@ -344,3 +344,49 @@ def test_latent_seeds_ranks_early_exploration_against_the_final_return(tmp_path)
     assert stats["maddpg", "early explore/action_std"]["rho"] == pytest.approx(-1.0)
     assert ("fle", "first-eval fle/z_spread") not in {k for k, s in stats.items() if not math.isnan(s["rho"])}
     assert "| `fle` | 4 | 2 | 2.50 ± 0.65 |" in (out / "seeds.md").read_text()
+
+
+def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsys):
+    """scripts/collect_sweep.py on a sweep run in two parts from two commits: each run's row comes
+    from the part that ran it (not the later part that skipped it), each point gets the commit its
+    settings name, no absolute path survives, and a point no --commit names is one line, exit 2."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("collect_sweep", ROOT / "scripts" / "collect_sweep.py")
+    collect = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(collect)
+    root = tmp_path / "sweep"
+    small, large = "env=turnplate,agents=5", "env=turnplate,agents=10"
+    for point, agents in ((small, 5), (large, 10)):
+        write_run(root, point, "fle", 0, 1.0, "turnplate", agents)
+
+    def row(point, action, status, wall_s):
+        return {"path": f"{point}/fle/s0", "point": point, "algo": "fle", "seed": 0, "action": action,
+                "status": status, "wall_s": wall_s, "message": ""}
+
+    command = ["fle", "sweep", "/frozen/copy/latent_study.yaml", "--out", str(root), "--workers", "2"]
+    first = {"command": command, "started": "t0", "wall_s": 10.0, "interrupted": True,
+             "runs": [row(small, "start", "complete", 7.0), row(large, "start", "pending", 0.0)]}
+    second = {"command": command, "started": "t1", "wall_s": 20.0, "interrupted": False,
+              "runs": [row(small, "skip", "complete", 0.0), row(large, "start", "complete", 19.0)]}
+    (tmp_path / "first.json").write_text(json.dumps(first))
+    (tmp_path / "second.json").write_text(json.dumps(second))
+    out = tmp_path / "results"
+    parts = ["--index", str(tmp_path / "first.json"), str(tmp_path / "second.json")]
+    assert collect.main([str(root), str(out), "--commit", "aaa", "--commit", "agents=10@bbb", *parts]) == 0
+    merged = json.loads((out / "runs" / "sweep.json").read_text())
+    by_path = {r["path"]: r for r in merged["runs"]}
+    assert by_path[f"{small}/fle/s0"]["wall_s"] == 7.0 and by_path[f"{large}/fle/s0"]["wall_s"] == 19.0
+    assert {r["point"]: r["commit"] for r in merged["runs"]} == {small: "aaa", large: "bbb"}
+    assert merged["wall_s"] == 30.0 and [p["started"] for p in merged["parts"]] == ["t0", "t1"]
+    assert str(tmp_path) not in (out / "runs" / "sweep.json").read_text()
+    assert merged["parts"][0]["command"][2] == "latent_study.yaml"
+    provenance = json.loads((out / "provenance.json").read_text())
+    assert provenance["commits"] == {"aaa": [small], "bbb": [large]} and "commit" not in provenance
+    assert (out / "runs" / large / "fle" / "s0" / "metrics.csv").is_file()
+    # "agents=1" is not a setting of agents=10: nothing names that point's commit
+    capsys.readouterr()
+    assert collect.main([str(root), str(tmp_path / "r2"), "--commit", "agents=5@aaa", "--commit", "agents=1@b",
+                         *parts]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"'{large}'" in err

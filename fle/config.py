@@ -134,6 +134,9 @@ PRESETS: dict[str, dict[str, Any]] = {
         # the commander after the loop; Sec. 4.2 initialises "all of the model parameters by random
         # normal" (so not the authors' uniform output layer, out_init).
         "agent_updates": "sequential", "agent_batch": "shared",
+        # Our extensions (docs/latent.md) off by name, so that a change of the `fle` defaults
+        # chosen by the latent study never reaches the paper as run.
+        "mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False,
         "steps": 1_000_000, "eval_every": 50_000, "log_every": 10_000, "checkpoint_every": 50_000,
     },
 }

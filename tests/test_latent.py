@@ -16,7 +16,7 @@ from fle.algos import ALGOS
 from fle.algos.fle import LatentNoise
 from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
-from fle.config import ConfigError, build_config
+from fle.config import PRESETS, ConfigError, build_config
 from fle.figures import panel_limits
 from fle.losses import latent_usage_loss, preactivation_penalty
 from fle.nets import GroupedMLP, clip_grad_norm_per_group
@@ -44,6 +44,9 @@ def test_defaults_keep_todays_behaviour_and_paper_preset_takes_the_authors_detai
     assert (paper.agent_updates, paper.agent_batch, paper.out_init, paper.init) == \
         ("sequential", "shared", None, "normal")
     assert (paper.mi_coef, paper.latent_corr, paper.latent_hold, paper.share_local_latent) == (0.0, 0.0, 1, False)
+    # named in the preset itself, not inherited from defaults that the latent study may change
+    assert {k: PRESETS["paper"][k] for k in ("mi_coef", "latent_corr", "latent_hold", "share_local_latent")} == \
+        {"mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False}
 
 
 @pytest.mark.parametrize("over,message", [

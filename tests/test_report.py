@@ -390,3 +390,50 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
                          *parts]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and f"'{large}'" in err
+
+
+def test_latent_defaults_applies_the_rule_fixed_before_the_study(tmp_path, capsys):
+    """scripts/latent_defaults.py: an arm better (p < 0.05, higher mean) on the most settings
+    and worse on none; ties to the higher mean z spread; MADDPG arms are no candidates; no arm
+    better anywhere keeps the baseline; a file that is no summary is one line, exit 2."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("latent_defaults", ROOT / "scripts" / "latent_defaults.py")
+    rule = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(rule)
+    header = ["env", "agents", "env_preset", "arm", "algo", "seeds", "mean", "fle/z_spread mean", "baseline", "p"]
+
+    def write(rows, name):
+        path = tmp_path / name
+        with open(path, "w", newline="") as fh:
+            csv.writer(fh).writerows([header, *rows])
+        return path
+
+    def setting(env, seeds, arms):  # arms: (arm, algo, mean, z spread, p)
+        return [[env, 2, "paper", a, algo, seeds, m, z, "fle", p] for a, algo, m, z, p in
+                [("fle", "fle", 1.0, 0.01, ""), *arms]]
+
+    rows = (setting("turnplate", 5, [("fle,tie_low", "fle", 5.0, 0.10, 0.01), ("fle,tie_high", "fle", 5.0, 0.30, 0.02),
+                                     ("fle,both", "fle", 6.0, 0.05, 0.001), ("maddpg,all", "maddpg", 9.0, "", 0.0001)])
+            + setting("two_cars", 5, [("fle,tie_low", "fle", 1.1, 0.10, 0.5), ("fle,tie_high", "fle", 1.2, 0.30, 0.4),
+                                      ("fle,both", "fle", 7.0, 0.05, 0.01), ("maddpg,all", "maddpg", 9.0, "", 0.001)])
+            + setting("waterworld", 3, [("fle,tie_low", "fle", 1.0, 0.10, 0.9), ("fle,tie_high", "fle", 1.0, 0.10, 0.9),
+                                        ("fle,both", "fle", 0.1, 0.05, 0.03)]))
+    base, arms, settings, uneven = rule.verdicts(rule.read_summary(write(rows, "s.csv")))
+    assert base == "fle" and "maddpg,all" not in arms and len(settings) == 3 and uneven == []
+    # "both" is better on two settings but worse on one: out; the tie goes to the higher z spread
+    assert arms["fle,both"]["better"] == ["turnplate N=2", "two_cars N=2"] and arms["fle,both"]["worse"]
+    assert rule.pick(base, arms) == "fle,tie_high"
+    assert rule.mean_z(arms["fle,tie_high"]) == pytest.approx((0.30 + 0.30 + 0.10) / 3)
+    # nothing better anywhere: the defaults stay
+    flat = [r[:9] + [0.5] if r[3] != "fle" else r for r in rows]
+    assert rule.pick(*rule.verdicts(rule.read_summary(write(flat, "flat.csv")))[:2]) == "fle"
+    rows[-1][5] = 2  # one arm of the waterworld setting with fewer seeds
+    assert rule.verdicts(rule.read_summary(write(rows, "uneven.csv")))[3] == ["waterworld N=2"]
+    assert rule.main([str(write(rows, "s.csv")), "--out", str(tmp_path / "rule.md")]) == 0
+    assert "The rule picks **`fle,tie_high`**" in (tmp_path / "rule.md").read_text()
+    capsys.readouterr()
+    (tmp_path / "bad.csv").write_text("a,b\n1,2\n")
+    assert rule.main([str(tmp_path / "bad.csv")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "not an `fle report` summary.csv" in err

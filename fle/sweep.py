@@ -68,6 +68,9 @@ def build_parser() -> ArgParser:
     p.add_argument("--workers", metavar="W", type=bounded(int, min=1),
                    help="runs at once (default: local CPUs, or the cluster's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting in every run")
+    p.add_argument("--only", metavar="KEY=VALUE,...",
+                   help="only the grid points with all of these settings, written as in their folder names "
+                        "(e.g. env=two_cars,agents=8): a large spec run in parts")
     return p
 
 
@@ -174,6 +177,7 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
     if clash:
         raise ConfigError(f"--set {clash[0]}: the sweep sets it per run; change it in '{args.config}' instead")
     out = Path(args.out or f"runs/sweep-{Path(args.config).stem}").absolute()
+    only = set(args.only.split(",")) - {""} if getattr(args, "only", None) else set()
     runs, layers, names = [], {}, {}
     for grid in grids:
         algos = choose_algos(args, grid)  # takes algo and seed out of the grid
@@ -183,12 +187,17 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
             if name in names:
                 raise ConfigError(f"sweep: grid points {names[name]} and {point} share the folder name '{name}'")
             names[name] = point
+            if not only <= set(name.split(",")):
+                continue
             layer = {**base, **flat(point), **sets}
             layer_path = out / name / "point.yaml"
             layers[layer_path] = layer
             for algo in algos:
                 for seed in seeds:
                     runs.append(plan_run(out, name, layer, layer_path, algo, seed))
+    if only and not runs:
+        raise ConfigError(f"--only {args.only}: no grid point of '{args.config}' has all of these settings; "
+                          f"point names look like '{next(iter(names), 'base')}'")
     return out, runs, layers
 
 

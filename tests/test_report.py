@@ -14,6 +14,7 @@ import yaml
 
 from fle.cli import main
 from fle.config import build_config
+from fle.fields import ConfigError
 from fle.report import read_paper_results
 from fle.sweep import plan
 
@@ -49,6 +50,25 @@ def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settin
         (e, n, a, s) for e, n in settings for a in ALGOS for s in range(seeds)}
     assert {c.preset for _, c in runs} == {preset}
     assert {c.env_preset for _, c in runs} == {"paper"}  # the envs as the paper set them
+
+
+def test_latent_study_expands_to_450_runs_and_runs_in_parts_by_setting(tmp_path):
+    """configs/latent_study.yaml: 18 arms x 5 settings x 5 seeds; `--only` picks one setting's
+    90 runs by its folder-name settings (agents=1 is not agents=10, and a setting must be one of
+    the point's, not a prefix of it)."""
+    def points(only=None):
+        args = Namespace(config=str(ROOT / "configs" / "latent_study.yaml"), set=[], seeds=None, seed_list=None,
+                         algos=None, out=str(tmp_path / "latent"), only=only)
+        return plan(args)[1]
+
+    every = points()
+    assert len(every) == 450 and len({r.point for r in every}) == 5 * 16  # 18 arms: two points hold maddpg and fle
+    part = points("env=two_cars,agents=8")
+    assert len(part) == 90 and {(r.algo, r.seed) for r in part} == {(a, s) for a in ("fle", "maddpg") for s in range(5)}
+    assert all(r.point.startswith("env=two_cars,agents=8") for r in part)
+    assert len(points("env=turnplate,agents=10")) == 90 and len(points("env_preset=didactic")) == 90
+    with pytest.raises(ConfigError, match="--only agents=1:"):
+        points("agents=1")
 
 
 def test_paper_budget_specs_take_the_paper_preset_and_budget(tmp_path):

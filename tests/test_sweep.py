@@ -116,6 +116,7 @@ BAD = [
     ({}, ["--seeds", "0"], "--seeds"),
     ({}, ["--set", "agents=3"], "--set agents"),
     ({}, ["--workers", "two"], "--workers"),
+    ({}, ["--only", "agents=20"], "--only agents=20"),
 ]
 
 

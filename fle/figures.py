@@ -3,6 +3,7 @@
     fle inspect heatmap RUN_DIR [--samples 1000] [--seed K] [--bins 40] [--checkpoint latest|best] [--out DIR]
     fle inspect trajectories RUN_DIR [--samples 10] [--steps 200] [--seed K] [--checkpoint latest|best] [--out DIR]
     fle inspect latent RUN_DIR [--checkpoint latest|best] [--out DIR]
+    fle inspect modes RUN_DIR [--samples 200] [--seed K] [--checkpoint latest|best] [--out DIR]
     fle inspect tsne RUN_DIR [RUN_DIR ...] [--steps 20] [--episodes 10] [--seed K] [--perplexity 30] [--threads 1]
                      [--out DIR]
 
@@ -16,6 +17,9 @@
   state spread, saturation, the commander mean's spread over states) at the checkpoint, and
   their curves with ``explore/action_std`` from metrics.csv; writes ``latent.png`` and
   ``latent.json``.
+- ``modes``: Two Cars with several pairs: each pair's mode shares over ``samples`` episodes from
+  the fixed start that training's evaluation uses (the pooled shares in metrics.csv mix the
+  pairs: pairs that pass different ways look like a split); writes ``modes.json``.
 - ``tsne`` (Figure 5): the joint (o_1..o_N, a_1..a_N) tuples of the first ``steps`` steps of
   ``episodes`` episodes, for each run and checkpoint, embedded together in 2-D by t-SNE (needs
   scikit-learn, the ``inspect`` extra); writes ``tsne.png`` and ``tsne.csv``.
@@ -42,6 +46,8 @@ from fle.config import Config
 from fle.diagnostics import LATENT_COLUMNS, PROBE_LATENTS, SATURATED, latent_diagnostics
 from fle.fields import ArgParser, ConfigError, bounded
 from fle.runs import RunError, RunFolder, load_checkpoint, read_metrics
+from fle.envs.registry import get_env_spec, resolve_settings
+from fle.envs.two_cars import pair_mode_shares
 from fle.training import make_config, make_env, make_learner, make_probe_states
 
 DPI = 90
@@ -52,7 +58,7 @@ CHECKPOINTS = ("latest", "best")  # all the trainer keeps (``fle/training.py: tr
 
 def build_parser() -> ArgParser:
     p = ArgParser(prog="fle inspect", description="Model inspection of trained runs (the paper's Sec. 4.4).")
-    sub = p.add_subparsers(dest="what", metavar="{heatmap,trajectories,latent,tsne}", parser_class=ArgParser,
+    sub = p.add_subparsers(dest="what", metavar="{heatmap,trajectories,latent,modes,tsne}", parser_class=ArgParser,
                            required=True)
 
     h = sub.add_parser("heatmap", help="Figure 7: next positions of both agents in the didactic scene")
@@ -65,6 +71,10 @@ def build_parser() -> ArgParser:
 
     lat = sub.add_parser("latent", help="is the latent alive: z spread, saturation, ... and their curves")
     lat.add_argument("run_dir")
+
+    m = sub.add_parser("modes", help="Two Cars: each pair's mode shares from one fixed start (pairs apart)")
+    m.add_argument("run_dir")
+    m.add_argument("--samples", type=bounded(int, min=1), default=200, help="episodes (copies of the start)")
 
     t = sub.add_parser("trajectories", help="Figure 6: rollouts of one fixed-seed game, differing in z_g only")
     t.add_argument("run_dir")
@@ -80,12 +90,12 @@ def build_parser() -> ArgParser:
     s.add_argument("--threads", type=bounded(int, min=1), default=1,
                    help="t-SNE's OpenMP threads; more pay off only on an idle multi-core machine")
 
-    for q in (h, t, s):
+    for q in (h, t, s, m):
         q.add_argument("--seed", type=bounded(int, min=0), default=0,
                        help="seed of the latent samples (and of the environment, where it has one)")
-    for q in (h, t, s, lat):
+    for q in (h, t, s, lat, m):
         q.add_argument("--out", help="where to write (default: RUN_DIR/inspect)")
-    for q in (h, t, lat):
+    for q in (h, t, lat, m):
         q.add_argument("--checkpoint", choices=CHECKPOINTS, default="latest")
     return p
 
@@ -560,7 +570,30 @@ def plot_tsne(path: Path, checkpoints: list[Loaded], meta, xy: np.ndarray, steps
     plt.close(fig)
 
 
+def cmd_modes(args) -> int:
+    loaded = load_run(args.run_dir, args.checkpoint)
+    if loaded.cfg.env != "two_cars":
+        raise RunError(f"inspect modes: '{loaded.run.path}' is a {loaded.cfg.env} run; modes needs a two_cars run")
+    settings = resolve_settings(get_env_spec("two_cars"), loaded.cfg.agents, loaded.cfg.env_preset,
+                                loaded.cfg.env_settings)
+    torch.manual_seed(args.seed)
+    latent = loaded.cfg.eval_latent
+    pairs = pair_mode_shares(lambda o: loaded.learner.act(o, latent=latent), settings, loaded.cfg.agents,
+                             args.samples, args.seed)
+    result = {"run": str(loaded.run.path), "algo": loaded.cfg.algo, "checkpoint": loaded.checkpoint,
+              "env_steps": loaded.env_steps, "samples": args.samples, "seed": args.seed,
+              "latent": f"z_g {latent}" if loaded.samples_latent else "none (deterministic policy)",
+              "pairs": pairs}
+    out = out_dir(args, args.run_dir)
+    (out / "modes.json").write_text(json.dumps(result) + "\n", encoding="utf-8")
+    print(f"{loaded.cfg.algo} at {loaded.env_steps} env steps, {args.samples} episodes: " + "; ".join(
+        f"pair {i} left/left {p['left_left']:.1%}, right/right {p['right_right']:.1%}, collided {p['collided']:.1%}"
+        for i, p in enumerate(pairs)))
+    print(f"wrote {out / 'modes.json'}")
+    return 0
+
+
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     return {"heatmap": cmd_heatmap, "trajectories": cmd_trajectories, "latent": cmd_latent,
-            "tsne": cmd_tsne}[args.what](args)
+            "modes": cmd_modes, "tsne": cmd_tsne}[args.what](args)

@@ -6,8 +6,9 @@
 
 Every folder given is searched for run folders (those holding a ``config.yaml``); each run is
 read from its ``config.yaml``, ``run.json``, ``metrics.csv``, with ``--final eval`` its
-``eval.json``, and ``inspect/heatmap.json`` where ``fle inspect heatmap`` wrote one at the run's
-final step (a heatmap of an earlier checkpoint is not the run's result); a sweep's
+``eval.json``, and ``inspect/heatmap.json`` and ``inspect/modes.json`` where ``fle inspect
+heatmap`` or ``fle inspect modes`` wrote one at the run's final step (an inspection of an earlier
+checkpoint is not the run's result); a sweep's
 ``sweep.json`` names the runs it planned, so that one that never started is listed too. The trainer is never imported (runs are data).
 
 Runs are grouped by **setting** (env, agents, env_preset) and **arm**: the algorithm plus those
@@ -23,7 +24,8 @@ Writes to ``--out`` (default: the first folder given):
 - ``summary.md``: per setting and arm, the final metric as mean ± standard error over the
   complete seeds (n), Welch's t-test against ``--baseline`` (t, degrees of freedom, two-sided
   p), the last evaluation's ``fle/z_spread`` and ``explore/action_std``, the games' success
-  stats (``--stats``), mode shares and within-run mode split, and on the didactic scene the
+  stats (``--stats``), mode shares and within-run mode split (and per pair of cars, from
+  ``fle inspect modes``), and on the didactic scene the
   heatmap's shares (both agents head for the same target; for target 1; for target 2); then the
   runs left out;
 - ``summary.csv``: the same numbers, one row per (setting, arm); ``runs.csv``: one row per run;
@@ -113,6 +115,7 @@ class Run:
     eval_json: dict | None
     point: dict[str, str] = field(default_factory=dict)  # the sweep point's settings, from its folder name
     heatmap: dict | None = None  # inspect/heatmap.json, when it was made at the run's final step
+    modes: dict | None = None  # inspect/modes.json (each pair's mode shares), likewise
 
     @property
     def setting(self) -> tuple[str, int, str]:
@@ -182,8 +185,11 @@ def read_run(path: Path) -> Run:
     heatmap = read_json(path / "inspect" / "heatmap.json")
     if heatmap is not None and (heatmap.get("env_steps") != env_steps or not isinstance(heatmap.get("shares"), dict)):
         heatmap = None
+    modes = read_json(path / "inspect" / "modes.json")
+    if modes is not None and (modes.get("env_steps") != env_steps or not isinstance(modes.get("pairs"), list)):
+        modes = None
     return Run(path, config, status.get("status", "unknown"), env_steps, rows, read_json(path / "eval.json"),
-               sweep_point(path, config["algo"]), heatmap)
+               sweep_point(path, config["algo"]), heatmap, modes)
 
 
 def sweep_point(path: Path, algo: str) -> dict[str, str]:
@@ -375,6 +381,11 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
             shares = {m: final_value(r, MODE_PREFIX + m, source) for m in modes}
             row.update({MODE_PREFIX + m: v for m, v in shares.items()})
             row["split"] = within_run_split(shares, failure_modes)
+            # each pair's own split, averaged over the pairs (`fle inspect modes`): with several
+            # pairs the pooled shares above also count pairs that pass different ways
+            row["pair_split"] = (float(np.nanmean([within_run_split({k: number(v) for k, v in pair.items()},
+                                                                    failure_modes) for pair in r.modes["pairs"]]))
+                                 if r.modes and r.modes["pairs"] else math.nan)
             row.update({f"heatmap/{h}": number(r.heatmap["shares"].get(h)) if r.heatmap else math.nan
                         for h in HEATMAP})
             per_run.append((r, row))
@@ -384,7 +395,7 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
         out = {"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": g.arm, "algo": g.algo,
                "seeds": len(finite(finals[g.setting, g.arm])), "incomplete": len(g.incomplete), "metric": metric}
         out["mean"], out["se"] = mean_se(finals[g.setting, g.arm])
-        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split",
+        for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split", "pair_split",
                      *(f"heatmap/{h}" for h in HEATMAP)]:
             out[f"{name} mean"], out[f"{name} se"] = mean_se(row[name] for row in done)
         out["point settings"] = g.point_settings()
@@ -423,7 +434,8 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
              "mean ± s.e. over seeds. Mode shares: each run's share of episodes from one fixed start, averaged "
              "over seeds; *split*: the within-policy mode split, the smaller coordinated mode's share of the "
              "run's successful episodes (0: it always gives the same answer, 0.5: half and half), averaged "
-             "over seeds. *same_target*, *both_target_1*, *both_target_2* (the didactic scene): "
+             "over seeds; *pair_split*: the same split for each pair of cars apart (`fle inspect modes`, at the "
+             "final step), averaged over the pairs and then the seeds that have one. *same_target*, *both_target_1*, *both_target_2* (the didactic scene): "
              "`fle inspect heatmap`'s shares of latent samples at the final step in which both agents head "
              "for the same target, for target 1 and for target 2, averaged over the seeds that have one."]
     if baseline is not None:
@@ -438,7 +450,7 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
 
         shown = [d for d in DIAGNOSTICS if has(d)] + [s for s in stats if has(s)]
         shown_modes = [MODE_PREFIX + m for m in modes if has(MODE_PREFIX + m)]
-        shown += shown_modes + (["split"] if shown_modes else [])
+        shown += shown_modes + (["split"] if shown_modes else []) + (["pair_split"] if has("pair_split") else [])
         shown += [f"heatmap/{h}" for h in HEATMAP if has(f"heatmap/{h}")]
         presets = len({r["env_preset"] for r in rows}) > 1
         arm_head = "arm" if any(r["arm"] != r["algo"] for r in rows) else "algo"

@@ -9,6 +9,7 @@ from fle.envs.turnplate import SCALING_AGENTS, Turnplate, TurnplateSettings, pus
 from fle.envs.turnplate import mode_shares as turnplate_mode_shares
 from fle.envs.two_cars import TwoCars, TwoCarsSettings
 from fle.envs.two_cars import mode_shares as two_cars_mode_shares
+from fle.envs.two_cars import pair_mode_shares
 
 # -- Turnplate ---------------------------------------------------------------------------------
 # N=2 at plate angle 0: agent 0 sits at (1, 0), anticlockwise tangent (0, 1); agent 1 sits at
@@ -257,6 +258,20 @@ def test_cars_mode_shares():
 
     assert two_cars_mode_shares(split, TwoCarsSettings(), 2, 3, seed=0) == pytest.approx(
         {"left_left": 1 / 3, "right_right": 1 / 3, "collided": 1 / 3})
+
+
+def test_cars_pair_mode_shares_keep_the_pairs_apart():
+    """Pair 0 always left/left, pair 1 always right/right: pooled, the team looks split half and
+    half; per pair, each always gives the same answer. A third copy's pair 1 disagrees."""
+    def by_pair(obs):
+        steer = np.array([[-1, -1, 1, 1], [-1, -1, 1, 1], [-1, -1, 1, -1]], np.float32)
+        return steer[:len(obs), :, None]
+
+    pairs = pair_mode_shares(by_pair, TwoCarsSettings(), 4, 3, seed=0)
+    assert pairs == [pytest.approx({"left_left": 1.0, "right_right": 0.0, "collided": 0.0}),
+                     pytest.approx({"left_left": 0.0, "right_right": 2 / 3, "collided": 1 / 3})]
+    pooled = two_cars_mode_shares(by_pair, TwoCarsSettings(), 4, 3, seed=0)
+    assert pooled == pytest.approx({k: (pairs[0][k] + pairs[1][k]) / 2 for k in pooled})
 
 
 # -- both games ----------------------------------------------------------------------------------

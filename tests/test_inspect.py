@@ -189,3 +189,18 @@ def test_bad_arguments(runs, capsys):
     bad_input(capsys, ["heatmap", str(runs["fle"]), "--samples", "0"], "--samples")
     bad_input(capsys, ["heatmap", str(runs["fle"]), "--checkpoint", "middle"], "--checkpoint")
     bad_input(capsys, ["histogram", str(runs["fle"])], "invalid choice")
+
+
+# -- modes --------------------------------------------------------------------------------------
+def test_modes_gives_each_pair_its_shares(tmp_path, capsys):
+    """`fle inspect modes` on a Two Cars run with two pairs: one set of shares per pair, each
+    summing to 1, at the run's final step (tests/test_games.py checks that the pairs' mean is the
+    pooled share); a run on another env is one line, exit 2."""
+    run = train(tmp_path, "cars", "fle", env="two_cars", agents=4, extra=["--set", "mode_samples=16"])
+    assert main(["inspect", "modes", str(run), "--samples", "16"]) == 0
+    result = json.loads((run / "inspect" / "modes.json").read_text())
+    assert result["env_steps"] == 200 and result["samples"] == 16 and len(result["pairs"]) == 2
+    for pair in result["pairs"]:
+        assert set(pair) == {"left_left", "right_right", "collided"} and sum(pair.values()) == pytest.approx(1.0)
+    capsys.readouterr()
+    bad_input(capsys, ["modes", str(train(tmp_path, "ww", "maddpg"))], "modes needs a two_cars run")

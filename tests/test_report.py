@@ -233,6 +233,25 @@ def test_report_averages_the_heatmap_shares_made_at_the_final_step(sweep, tmp_pa
     assert "| same_target | both_target_1 | both_target_2 |" in table and "0.70 ± 0.20" in table
 
 
+def test_report_averages_each_pairs_split_from_inspect_modes(sweep, tmp_path):
+    """``inspect/modes.json``: per run, each pair's smaller-mode share of its passes (collisions are
+    no mode), averaged over the pairs, then over seeds; one made at an earlier step is left out."""
+    tc = sweep / "env=two_cars,agents=2"
+    pairs = [[{"left_left": 1.0, "right_right": 0.0, "collided": 0.0},   # split 0
+              {"left_left": 0.25, "right_right": 0.25, "collided": 0.5}],  # split 0.5
+             [{"left_left": 0.6, "right_right": 0.2, "collided": 0.2}]]   # split 0.25
+    for seed, (p, steps) in enumerate(zip(pairs, [25, 25])):
+        (tc / "fle" / f"s{seed}" / "inspect").mkdir()
+        (tc / "fle" / f"s{seed}" / "inspect" / "modes.json").write_text(json.dumps({"env_steps": steps, "pairs": p}))
+    (tc / "maddpg" / "s0" / "inspect").mkdir()
+    (tc / "maddpg" / "s0" / "inspect" / "modes.json").write_text(json.dumps({"env_steps": 10, "pairs": pairs[0]}))
+    rows = report(sweep, tmp_path / "out", "--baseline", "maddpg")
+    assert float(rows["two_cars", 2, "fle"]["pair_split mean"]) == pytest.approx((0.25 + 0.25) / 2)
+    assert float(rows["two_cars", 2, "fle"]["pair_split se"]) == pytest.approx(0.0)
+    assert rows["two_cars", 2, "maddpg"]["pair_split mean"] == ""  # made at step 10, not the run's 25
+    assert "| split | pair_split |" in (tmp_path / "out" / "summary.md").read_text()
+
+
 def test_report_lists_failed_missing_and_unevaluated_runs(sweep, tmp_path, capsys):
     report(sweep, tmp_path / "out")
     table = (tmp_path / "out" / "summary.md").read_text()

@@ -89,6 +89,7 @@ class TwoCars(SeededGame):
         self.t = np.zeros(n_envs, np.int64)
         self.met = np.zeros((n_envs, self.n_pairs), bool)
         self.mode = np.zeros((n_envs, self.n_pairs))  # +1 passed left/left, -1 right/right, 0 not
+        self.last_mode = self.mode.copy()  # after each step, before the auto-reset: pair_mode_shares reads it
         self._rngs = spawn_env_rngs(seed, n_envs)
         self._start(np.arange(n_envs))
 
@@ -179,6 +180,7 @@ class TwoCars(SeededGame):
             "left_left": np.mean(self.mode > 0.0, axis=-1),
             "right_right": np.mean(self.mode < 0.0, axis=-1),
         }
+        self.last_mode[...] = self.mode
         obs, final_obs = self._autoreset(terminated | truncated)
         return StepResult(obs=obs, reward=reward, terminated=terminated, truncated=truncated,
                           final_obs=final_obs, episode_stats=stats)
@@ -237,6 +239,24 @@ def mode_shares(policy_act: Callable[[np.ndarray], np.ndarray], settings: TwoCar
     return {"left_left": float(np.mean(stats["left_left"])),
             "right_right": float(np.mean(stats["right_right"])),
             "collided": float(np.mean(1.0 - stats["passed"]))}
+
+
+def pair_mode_shares(policy_act: Callable[[np.ndarray], np.ndarray], settings: TwoCarsSettings,
+                     n_agents: int, n_samples: int, seed: int | None = 0) -> list[dict[str, float]]:
+    """``mode_shares`` for each pair apart (one dict per pair, in pair order): with several pairs
+    the pooled shares mix the pairs, so a team whose pairs pass different ways looks split even
+    when each pair always gives the same answer."""
+    env = TwoCars(settings, n_agents, n_samples, seed)
+    obs, ended = env.set_state(), np.zeros(n_samples, bool)
+    mode = np.zeros((n_samples, env.n_pairs))
+    while not ended.all():
+        res = env.step(np.asarray(policy_act(obs), np.float32))
+        new = (res.terminated | res.truncated) & ~ended
+        mode[new] = env.last_mode[new]
+        ended |= new
+        obs = res.obs
+    return [{"left_left": float(np.mean(m > 0.0)), "right_right": float(np.mean(m < 0.0)),
+             "collided": float(np.mean(m == 0.0))} for m in mode.T]
 
 
 register_env(EnvSpec(

@@ -10,8 +10,8 @@ Welch's p < 0.05, *worse* when lower with p < 0.05. The pick is the arm better o
 settings and worse on none; ties go to the higher mean `fle/z_spread` (the mean over the
 settings of the arm's per-setting mean). If no arm is better anywhere, the defaults stay the
 baseline's. Only FLE arms are candidates (MADDPG arms are not a setting of `fle`). A setting in
-which some arm has fewer seeds than the most any arm has there is named, since its tests are
-weaker.
+which the arms have unequal seeds (one still running, say) is left out and named: counted, it
+would compare arms over different sets of settings.
 """
 
 from __future__ import annotations
@@ -48,15 +48,16 @@ def setting_of(row: dict) -> str:
 
 
 def verdicts(rows: list[dict]) -> tuple[str, dict[str, dict], list[str], list[str]]:
-    """(the baseline arm, per FLE arm its better/worse settings and z spreads, the settings, the
-    settings with uneven seeds)."""
+    """(the baseline arm, per FLE arm its better/worse settings and z spreads, the settings
+    counted, the settings left out for unequal seeds)."""
     baselines = {r["baseline"] for r in rows}
     if len(baselines) != 1:
         raise ValueError(f"the summary compares against {sorted(baselines)}; make it with one --baseline")
     base = baselines.pop()
-    settings = sorted({setting_of(r) for r in rows})
-    uneven = sorted({setting_of(r) for r in rows} - {
-        s for s in settings if len({r["seeds"] for r in rows if setting_of(r) == s}) == 1})
+    every = sorted({setting_of(r) for r in rows})
+    uneven = [s for s in every if len({r["seeds"] for r in rows if setting_of(r) == s}) > 1]
+    settings = [s for s in every if s not in uneven]
+    rows = [r for r in rows if setting_of(r) in settings]
     means = {(setting_of(r), r["arm"]): number(r["mean"]) for r in rows}
     arms: dict[str, dict] = {}
     for r in rows:
@@ -88,7 +89,7 @@ def markdown(base: str, arms: dict[str, dict], settings: list[str], uneven: list
     lines = [f"Against `{base}` on {len(settings)} settings ({', '.join(settings)}); better / worse: "
              f"Welch's p < {ALPHA} with a higher / lower mean final return.", ""]
     if uneven:
-        lines += [f"Settings where the arms have unequal seeds: {', '.join(uneven)}.", ""]
+        lines += [f"Left out, the arms having unequal seeds there: {', '.join(uneven)}.", ""]
     lines += ["| arm | better on | worse on | mean z_spread |", "| --- | --- | --- | --- |"]
     order = sorted(arms, key=lambda a: (-len(arms[a]["better"]), len(arms[a]["worse"]), -mean_z(arms[a]), a))
     for a in order:

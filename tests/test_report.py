@@ -467,8 +467,11 @@ def test_latent_defaults_applies_the_rule_fixed_before_the_study(tmp_path, capsy
     # nothing better anywhere: the defaults stay
     flat = [r[:9] + [0.5] if r[3] != "fle" else r for r in rows]
     assert rule.pick(*rule.verdicts(rule.read_summary(write(flat, "flat.csv")))[:2]) == "fle"
-    rows[-1][5] = 2  # one arm of the waterworld setting with fewer seeds
-    assert rule.verdicts(rule.read_summary(write(rows, "uneven.csv")))[3] == ["waterworld N=2"]
+    rows[-1][5] = 2  # one arm of the waterworld setting with fewer seeds: that setting is left out
+    _, arms, settings, uneven = rule.verdicts(rule.read_summary(write(rows, "uneven.csv")))
+    assert uneven == ["waterworld N=2"] and "waterworld N=2" not in settings and not arms["fle,both"]["worse"]
+    assert rule.pick("fle", arms) == "fle,both"  # better on two settings, now worse on none
+    rows[-1][5] = 3
     assert rule.main([str(write(rows, "s.csv")), "--out", str(tmp_path / "rule.md")]) == 0
     assert "The rule picks **`fle,tie_high`**" in (tmp_path / "rule.md").read_text()
     capsys.readouterr()

@@ -1,8 +1,8 @@
 """Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json,
-resolved config.yaml and, where `fle inspect heatmap` made one, inspect/heatmap.json without its
-per-sample arrays (no checkpoints, replay data or TensorBoard files), with the points'
-point.yaml and the sweep's sweep.json, under RESULTS_DIR/runs (so that `fle report
-RESULTS_DIR/runs` reads them as it read the sweep), and RESULTS_DIR/provenance.json (commit,
+resolved config.yaml and, where `fle inspect heatmap` or `fle inspect modes` made one,
+inspect/heatmap.json (without its per-sample arrays) and inspect/modes.json (no checkpoints,
+replay data or TensorBoard files), with the points' point.yaml and the sweep's sweep.json,
+under RESULTS_DIR/runs (so that `fle report RESULTS_DIR/runs` reads them as it read the sweep), and RESULTS_DIR/provenance.json (commit,
 machine, releases, wall time). Absolute paths become paths relative to the sweep folder's
 parent, so that nothing names the machine it ran on.
 
@@ -34,7 +34,7 @@ import yaml
 
 from fle.bench.common import machine_info
 
-PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json")
+PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json", "inspect/modes.json")
 # ``fle inspect heatmap``'s per-sample arrays (1000 actions and next positions) stay with the run;
 # the copy keeps what ``fle report`` reads (its step, shares, cosines) and the scene.
 HEATMAP_ARRAYS = ("actions", "next_positions")
@@ -170,6 +170,11 @@ def main(argv: list[str]) -> int:
                 heatmap["run"] = relative(str(heatmap.get("run", "")), roots)
                 (dst / "inspect").mkdir(exist_ok=True)
                 (dst / name).write_text(json.dumps(heatmap) + "\n")
+            elif name == "inspect/modes.json":
+                modes = json.loads((src / name).read_text())
+                modes["run"] = relative(str(modes.get("run", "")), roots)
+                (dst / "inspect").mkdir(exist_ok=True)
+                (dst / name).write_text(json.dumps(modes) + "\n")
             else:
                 shutil.copyfile(src / name, dst / name)
     for point in {r["point"] for r in rows}:  # each grid point's settings, once

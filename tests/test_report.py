@@ -398,6 +398,9 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     small, large = "env=turnplate,agents=5", "env=turnplate,agents=10"
     for point, agents in ((small, 5), (large, 10)):
         write_run(root, point, "fle", 0, 1.0, "turnplate", agents)
+    (root / small / "fle" / "s0" / "inspect").mkdir()
+    (root / small / "fle" / "s0" / "inspect" / "modes.json").write_text(
+        json.dumps({"run": str(root / small / "fle" / "s0"), "pairs": [{"left_left": 1.0}]}))
 
     def row(point, action, status, wall_s):
         return {"path": f"{point}/fle/s0", "point": point, "algo": "fle", "seed": 0, "action": action,
@@ -423,6 +426,8 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     provenance = json.loads((out / "provenance.json").read_text())
     assert provenance["commits"] == {"aaa": [small], "bbb": [large]} and "commit" not in provenance
     assert (out / "runs" / large / "fle" / "s0" / "metrics.csv").is_file()
+    modes = json.loads((out / "runs" / small / "fle" / "s0" / "inspect" / "modes.json").read_text())
+    assert modes["pairs"] == [{"left_left": 1.0}] and modes["run"] == f"sweep/{small}/fle/s0"
     # "agents=1" is not a setting of agents=10: nothing names that point's commit
     capsys.readouterr()
     assert collect.main([str(root), str(tmp_path / "r2"), "--commit", "agents=5@aaa", "--commit", "agents=1@b",

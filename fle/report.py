@@ -8,8 +8,8 @@ Every folder given is searched for run folders (those holding a ``config.yaml``)
 read from its ``config.yaml``, ``run.json``, ``metrics.csv``, with ``--final eval`` its
 ``eval.json``, and ``inspect/heatmap.json`` and ``inspect/modes.json`` where ``fle inspect
 heatmap`` or ``fle inspect modes`` wrote one at the run's final step (an inspection of an earlier
-checkpoint is not the run's result); a sweep's
-``sweep.json`` names the runs it planned, so that one that never started is listed too. The trainer is never imported (runs are data).
+checkpoint is not the run's result); a sweep's ``sweep.json`` names the runs it planned, so that
+one that never started is listed too. The trainer is never imported (runs are data).
 
 Runs are grouped by **setting** (env, agents, env_preset) and **arm**: the algorithm plus those
 settings of the run's sweep point, read from the point's folder name
@@ -25,9 +25,8 @@ Writes to ``--out`` (default: the first folder given):
   complete seeds (n), Welch's t-test against ``--baseline`` (t, degrees of freedom, two-sided
   p), the last evaluation's ``fle/z_spread`` and ``explore/action_std``, the games' success
   stats (``--stats``), mode shares and within-run mode split (and per pair of cars, from
-  ``fle inspect modes``), and on the didactic scene the
-  heatmap's shares (both agents head for the same target; for target 1; for target 2); then the
-  runs left out;
+  ``fle inspect modes``), and on the didactic scene the heatmap's shares (both agents head for
+  the same target; for target 1; for target 2); then the runs left out;
 - ``summary.csv``: the same numbers, one row per (setting, arm); ``runs.csv``: one row per run;
 - ``curves.png``: the metric against ``--x``, mean ± s.e. band over seeds, one panel per
   setting (the paper's Figure 4 layout), and ``curves_<env>_n<agents>.png``, one per setting;
@@ -435,7 +434,8 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
              "over seeds; *split*: the within-policy mode split, the smaller coordinated mode's share of the "
              "run's successful episodes (0: it always gives the same answer, 0.5: half and half), averaged "
              "over seeds; *pair_split*: the same split for each pair of cars apart (`fle inspect modes`, at the "
-             "final step), averaged over the pairs and then the seeds that have one. *same_target*, *both_target_1*, *both_target_2* (the didactic scene): "
+             "final step), averaged over the pairs and then the seeds that have one. *same_target*, "
+             "*both_target_1*, *both_target_2* (the didactic scene): "
              "`fle inspect heatmap`'s shares of latent samples at the final step in which both agents head "
              "for the same target, for target 1 and for target 2, averaged over the seeds that have one."]
     if baseline is not None:
@@ -450,7 +450,8 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
 
         shown = [d for d in DIAGNOSTICS if has(d)] + [s for s in stats if has(s)]
         shown_modes = [MODE_PREFIX + m for m in modes if has(MODE_PREFIX + m)]
-        shown += shown_modes + (["split"] if shown_modes else []) + (["pair_split"] if has("pair_split") else [])
+        shown += shown_modes + (["split"] if shown_modes else [])
+        shown += ["pair_split"] if has("pair_split") else []
         shown += [f"heatmap/{h}" for h in HEATMAP if has(f"heatmap/{h}")]
         presets = len({r["env_preset"] for r in rows}) > 1
         arm_head = "arm" if any(r["arm"] != r["algo"] for r in rows) else "algo"

@@ -162,6 +162,12 @@ def point_name(point: dict[str, Any]) -> str:
     return re.sub(r"[^A-Za-z0-9._=,+-]", "_", name)
 
 
+def point_has(name: str, settings: str) -> bool:
+    """Whether the point folder ``name`` has every one of the comma-separated ``settings``, each
+    written as in the folder name (``agents=1`` is not ``agents=10``); ``""`` is every point."""
+    return set(settings.split(",")) - {""} <= set(name.split(","))
+
+
 def grid_points(grid: dict[str, list]) -> list[dict[str, Any]]:
     keys = list(grid)
     return [dict(zip(keys, values)) for values in itertools.product(*(grid[k] for k in keys))]
@@ -177,7 +183,6 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
     if clash:
         raise ConfigError(f"--set {clash[0]}: the sweep sets it per run; change it in '{args.config}' instead")
     out = Path(args.out or f"runs/sweep-{Path(args.config).stem}").absolute()
-    only = set(args.only.split(",")) - {""} if getattr(args, "only", None) else set()
     runs, layers, names = [], {}, {}
     for grid in grids:
         algos = choose_algos(args, grid)  # takes algo and seed out of the grid
@@ -187,7 +192,7 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
             if name in names:
                 raise ConfigError(f"sweep: grid points {names[name]} and {point} share the folder name '{name}'")
             names[name] = point
-            if not only <= set(name.split(",")):
+            if args.only and not point_has(name, args.only):
                 continue
             layer = {**base, **flat(point), **sets}
             layer_path = out / name / "point.yaml"
@@ -195,7 +200,7 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
             for algo in algos:
                 for seed in seeds:
                     runs.append(plan_run(out, name, layer, layer_path, algo, seed))
-    if only and not runs:
+    if args.only and not runs:
         raise ConfigError(f"--only {args.only}: no grid point of '{args.config}' has all of these settings; "
                           f"point names look like '{next(iter(names), 'base')}'")
     return out, runs, layers

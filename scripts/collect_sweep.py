@@ -34,6 +34,7 @@ from pathlib import Path
 import yaml
 
 from fle.bench.common import machine_info
+from fle.sweep import point_has
 
 PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json", "inspect/modes.json")
 # ``fle inspect heatmap``'s per-sample arrays (1000 actions and next positions) stay with the run;
@@ -88,19 +89,10 @@ def merge_parts(parts: list[dict]) -> dict:
             "interrupted": parts[-1].get("interrupted", False), "parts": meta, "runs": list(rows.values())}
 
 
-def parse_commits(values: list[str]) -> list[tuple[set[str], str]]:
-    """``--commit C`` (every run) and ``--commit SETTINGS@C`` (the points that have all of the
-    comma-separated settings), the last match winning: [(settings, commit), ...]."""
-    out = []
-    for v in values:
-        settings, _, commit = v.rpartition("@")
-        out.append((set(settings.split(",")) - {""}, commit))
-    return out
-
-
-def commit_of(point: str, commits: list[tuple[set[str], str]]) -> str | None:
-    have = set(point.split(","))
-    found = [c for settings, c in commits if settings <= have]
+def commit_of(point: str, commits: list[str]) -> str | None:
+    """``--commit C`` (every point) and ``--commit SETTINGS@C`` (the points that have all of the
+    comma-separated settings, as ``fle sweep --only`` reads them), the last match winning."""
+    found = [c for settings, _, c in (v.rpartition("@") for v in commits) if point_has(point, settings)]
     return found[-1] if found else None
 
 
@@ -130,7 +122,6 @@ def main(argv: list[str]) -> int:
                    help="the sweep.json of each part of the sweep, oldest first (default: SWEEP/sweep.json)")
     p.add_argument("--points", nargs="*", help="only these point folders (default: all)")
     args = p.parse_args(argv)
-    commits = parse_commits(args.commit)
     indexes = args.index or [args.sweep / "sweep.json"]
     missing = [str(i) for i in indexes if not i.is_file()]
     if args.index and missing:
@@ -145,15 +136,16 @@ def main(argv: list[str]) -> int:
         print(f"collect_sweep: '{args.sweep}' is not a folder", file=sys.stderr)
         return 2
     rows = [r for r in sweep["runs"] if not args.points or r["point"] in args.points]
-    unnamed = sorted({r["point"] for r in rows if commit_of(r["point"], commits) is None})
+    commit = {point: commit_of(point, args.commit) for point in sorted({r["point"] for r in rows})}
+    unnamed = [point for point, c in commit.items() if c is None]
     if unnamed:
         print(f"collect_sweep: no --commit names the commit of point '{unnamed[0]}'; give a plain "
               f"--commit C for every point, or SETTINGS@C", file=sys.stderr)
         return 2
-    rows = [{**r, "commit": commit_of(r["point"], commits)} for r in rows]
+    rows = [{**r, "commit": commit[r["point"]]} for r in rows]
     by_commit: dict[str, list[str]] = {}
-    for point in sorted({r["point"] for r in rows}):
-        by_commit.setdefault(commit_of(point, commits), []).append(point)
+    for point, c in commit.items():
+        by_commit.setdefault(c, []).append(point)
     root, roots = args.sweep, sweep_roots(args.sweep, sweep)
     for r in rows:
         src, dst = root / r["path"], args.out / "runs" / r["path"]
@@ -165,17 +157,12 @@ def main(argv: list[str]) -> int:
                 cfg = yaml.safe_load((src / name).read_text())
                 cfg["out"] = relative(str(cfg.get("out", "")), roots)
                 (dst / name).write_text(yaml.safe_dump(cfg, sort_keys=False))
-            elif name == "inspect/heatmap.json":
-                heatmap = json.loads((src / name).read_text())
-                heatmap = {k: v for k, v in heatmap.items() if k not in HEATMAP_ARRAYS}
-                heatmap["run"] = relative(str(heatmap.get("run", "")), roots)
+            elif name.startswith("inspect/"):  # an inspection: its run path relative, heatmap arrays left
+                found = json.loads((src / name).read_text())
+                found = {k: v for k, v in found.items() if k not in HEATMAP_ARRAYS}
+                found["run"] = relative(str(found.get("run", "")), roots)
                 (dst / "inspect").mkdir(exist_ok=True)
-                (dst / name).write_text(json.dumps(heatmap) + "\n")
-            elif name == "inspect/modes.json":
-                modes = json.loads((src / name).read_text())
-                modes["run"] = relative(str(modes.get("run", "")), roots)
-                (dst / "inspect").mkdir(exist_ok=True)
-                (dst / name).write_text(json.dumps(modes) + "\n")
+                (dst / name).write_text(json.dumps(found) + "\n")
             else:
                 shutil.copyfile(src / name, dst / name)
     for point in {r["point"] for r in rows}:  # each grid point's settings, once

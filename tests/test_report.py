@@ -29,7 +29,7 @@ TABLE1_SETTINGS = {("waterworld", 2), ("waterworld", 5), ("waterworld", 10),
 def expand(name: str, tmp_path):
     """Every run of a spec, with its resolved config."""
     args = Namespace(config=str(SPECS / name), set=[], seeds=None, seed_list=None, algos=None,
-                     out=str(tmp_path / name))
+                     out=str(tmp_path / name), only=None)
     _, runs, layers = plan(args)
     return [(r, build_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed})) for r in runs]
 

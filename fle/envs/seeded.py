@@ -38,16 +38,17 @@ def draw_uniform(rngs: list[np.random.Generator], which: np.ndarray, size: int) 
 
 
 def first_episode_stats(env: VecEnv, policy_act: Callable[[np.ndarray], np.ndarray],
-                        obs: np.ndarray) -> dict[str, np.ndarray]:
+                        obs: np.ndarray, read: Callable | None = None) -> dict[str, np.ndarray]:
     """Run ``policy_act`` from ``obs`` until every copy has ended one episode; return the
-    ``episode_stats`` of those first episodes, ``[n_envs]`` each."""
+    ``episode_stats`` of those first episodes, ``[n_envs]`` each, or what ``read(res)`` gives at
+    their last step (arrays ``[n_envs, ...]``)."""
     stats: dict[str, np.ndarray] = {}
     ended = np.zeros(env.n_envs, bool)
     while not ended.all():
         res = env.step(np.asarray(policy_act(obs), np.float32))
         new = (res.terminated | res.truncated) & ~ended
-        for name, value in res.episode_stats.items():
-            stats.setdefault(name, np.zeros(env.n_envs))[new] = value[new]
+        for name, value in (read(res) if read else res.episode_stats).items():
+            stats.setdefault(name, np.zeros((env.n_envs, *np.shape(value)[1:])))[new] = value[new]
         ended |= new
         obs = res.obs  # copies that ended have auto-reset; their later steps are ignored
     return stats

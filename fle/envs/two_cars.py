@@ -247,14 +247,7 @@ def pair_mode_shares(policy_act: Callable[[np.ndarray], np.ndarray], settings: T
     the pooled shares mix the pairs, so a team whose pairs pass different ways looks split even
     when each pair always gives the same answer."""
     env = TwoCars(settings, n_agents, n_samples, seed)
-    obs, ended = env.set_state(), np.zeros(n_samples, bool)
-    mode = np.zeros((n_samples, env.n_pairs))
-    while not ended.all():
-        res = env.step(np.asarray(policy_act(obs), np.float32))
-        new = (res.terminated | res.truncated) & ~ended
-        mode[new] = env.last_mode[new]
-        ended |= new
-        obs = res.obs
+    mode = first_episode_stats(env, policy_act, env.set_state(), read=lambda res: {"mode": env.last_mode})["mode"]
     return [{"left_left": float(np.mean(m > 0.0)), "right_right": float(np.mean(m < 0.0)),
              "collided": float(np.mean(m == 0.0))} for m in mode.T]
 

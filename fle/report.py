@@ -624,20 +624,30 @@ def file_stem(env: str, agents: int, env_preset: str) -> str:
     return f"{env.replace(':', '_').replace('/', '_')}{preset}_n{agents}"
 
 
+def legend_room(names, panels_width: float) -> tuple[int, float, float]:
+    """Legend columns, figure width and the height the legend needs below the panels (inches).
+    Long arm names (the latent study's) get one column and a figure wide enough to show them whole."""
+    longest = max(map(len, names), default=0)
+    ncol = 1 if longest > 40 else max(min(len(names), 4), 1)
+    width = max(panels_width, min(16.0, 0.065 * longest * ncol + 1.0))
+    return ncol, width, 0.2 * math.ceil(len(names) / ncol)
+
+
 def plot_settings(groups: list[Group], out: Path, x_name: str, y_name: str, styles: dict) -> list[Path]:
     """One figure per setting, as Figure 1's report wrote them."""
     plt = pyplot()
     written = []
     for (env, agents, env_preset), gs in by_setting(groups).items():
-        fig, ax = plt.subplots(figsize=(6, 4))
+        names = [f"{g.arm} ({len(g.complete)} seeds)" for g in gs]
+        ncol, width, legend_h = legend_room(names, 6.0)
+        fig, ax = plt.subplots(figsize=(width, 4 + legend_h), layout="constrained")
         draw_bands(ax, gs, x_name, y_name, styles, seeds_in_label=True)
         ax.set_title(f"{setting_label(env, agents, env_preset)}: {y_name}\n(mean ± s.e. over seeds)", fontsize=10)
         ax.set_xlabel(x_name)
         ax.set_ylabel(y_name)
         ax.grid(alpha=0.3)
         if ax.lines:
-            ax.legend(fontsize=8)
-        fig.tight_layout()
+            fig.legend(loc="outside lower center", ncol=ncol, fontsize=8)
         path = out / f"curves_{file_stem(env, agents, env_preset)}.png"
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
@@ -654,12 +664,7 @@ def plot_panels(groups: list[Group], path: Path, x_name: str, y_name: str, style
     plt = pyplot()
     cols = min(len(settings), PANEL_COLUMNS)
     rows = math.ceil(len(settings) / cols)
-    # Long arm names (the latent study's) get one legend column, and the figure room for it.
-    names = {g.arm for gs in settings.values() for g in gs}
-    longest = max(map(len, names), default=0)
-    ncol = 1 if longest > 40 else min(len(names), 4)
-    width = max(5 * cols, min(16.0, 0.065 * longest * ncol + 1.0))
-    legend_h = 0.2 * math.ceil(len(names) / max(ncol, 1))
+    ncol, width, legend_h = legend_room({g.arm for gs in settings.values() for g in gs}, 5.0 * cols)
     fig, axes = plt.subplots(rows, cols, figsize=(width, 3.6 * rows + 0.6 + legend_h), squeeze=False,
                              layout="constrained")
     for ax, ((env, agents, env_preset), gs) in zip(axes.flat, settings.items()):
@@ -675,7 +680,7 @@ def plot_panels(groups: list[Group], path: Path, x_name: str, y_name: str, style
         for line in ax.lines:
             labels.setdefault(line.get_label(), line)
     fig.suptitle(f"{y_name} against {x_name} (mean ± s.e. over seeds)", fontsize=11)
-    fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), ncol), fontsize=8)
+    fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=ncol, fontsize=8)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
@@ -690,7 +695,8 @@ def plot_scaling(group_rows: list[dict], path: Path, metric: str, styles: dict) 
     if not envs:
         return None
     plt = pyplot()
-    fig, axes = plt.subplots(1, len(envs), figsize=(5.5 * len(envs), 4.4), squeeze=False, layout="constrained")
+    ncol, width, legend_h = legend_room({r["arm"] for rs in envs.values() for r in rs}, 5.5 * len(envs))
+    fig, axes = plt.subplots(1, len(envs), figsize=(width, 4.4 + legend_h), squeeze=False, layout="constrained")
     labels = {}
     for ax, ((env, env_preset), rs) in zip(axes.flat, sorted(envs.items())):
         for arm in sorted({r["arm"] for r in rs}):
@@ -706,7 +712,7 @@ def plot_scaling(group_rows: list[dict], path: Path, metric: str, styles: dict) 
         ax.set_xticks(sorted({r["agents"] for r in rs}))
         ax.grid(alpha=0.3)
     fig.suptitle(f"Final {metric} against the number of agents\n(mean ± s.e. over seeds)", fontsize=11)
-    fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=min(len(labels), 4), fontsize=8)
+    fig.legend(list(labels.values()), list(labels), loc="outside lower center", ncol=ncol, fontsize=8)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path

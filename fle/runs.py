@@ -63,7 +63,12 @@ def load_checkpoint(path: Path) -> dict:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # truncated, corrupted or foreign: all unreadable for us
         raise RunError(f"checkpoint '{path}' is damaged or not an fle checkpoint ({type(exc).__name__})") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
+    found = state.get("format") if isinstance(state, dict) else None
+    if isinstance(found, str) and found.startswith("fle-checkpoint-") and found != CHECKPOINT_FORMAT:
+        # an older (or newer) fle wrote it: say which, rather than "not an fle checkpoint"
+        raise RunError(f"checkpoint '{path}' has format {found}; this version of fle reads "
+                       f"{CHECKPOINT_FORMAT} (use the fle version that wrote the run)")
+    if found != CHECKPOINT_FORMAT:
         raise RunError(f"checkpoint '{path}' is not an fle checkpoint (format {CHECKPOINT_FORMAT})")
     return state
 

@@ -178,6 +178,19 @@ def test_load_checkpoint_refuses_pickled_code(tmp_path):
     assert not marker.exists()
 
 
+def test_load_checkpoint_names_another_format(tmp_path):
+    from fle.runs import CHECKPOINT_FORMAT, RunError, load_checkpoint
+
+    old = tmp_path / "old.pt"
+    torch.save({"format": "fle-checkpoint-v1", "learner": {}}, old)
+    with pytest.raises(RunError, match=f"has format fle-checkpoint-v1; this version of fle reads {CHECKPOINT_FORMAT}"):
+        load_checkpoint(old)
+    foreign = tmp_path / "foreign.pt"
+    torch.save({"weights": torch.zeros(2)}, foreign)
+    with pytest.raises(RunError, match="is not an fle checkpoint"):
+        load_checkpoint(foreign)
+
+
 def test_replay_buffer_saved_only_within_replay_max_mb(tmp_path, finished_run):
     assert "buffer" in torch.load(finished_run / "checkpoints" / "latest.pt", weights_only=True)
     assert "buffer" not in torch.load(finished_run / "checkpoints" / "best.pt", weights_only=True)

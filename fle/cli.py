@@ -244,6 +244,8 @@ def cmd_list(args) -> int:
     print("algorithms:")
     for name, spec in ALGOS.items():
         print(f"  {name:12s} {spec.description}")
+        if spec.defaults:  # its own settings, above the fields' defaults and below a preset
+            print(f"  {'':12s} defaults: {', '.join(f'{k}={v}' for k, v in spec.defaults.items())}")
     print("presets:")
     for name in PRESETS:
         print(f"  {name}")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 import yaml
 
@@ -193,8 +193,11 @@ def flatten_env(values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_config(*layers: dict[str, Any]) -> Config:
-    """Merge layers (later wins): defaults < preset < YAML file < flags < --set."""
+def build_config(*layers: dict[str, Any], algo_defaults: Callable[[str], dict[str, Any]] | None = None) -> Config:
+    """Merge layers (later wins): defaults < the algorithm's own defaults (``algo_defaults(algo)``,
+    from the algorithm registry: ``fle.training.make_config`` passes them) < preset < YAML file <
+    flags < --set. The preset sits above an algorithm's defaults so that ``paper`` stays the paper
+    whatever an algorithm's defaults become."""
     merged: dict[str, Any] = {}
     env_settings: dict[str, Any] = {}
     for layer in layers:
@@ -204,7 +207,8 @@ def build_config(*layers: dict[str, Any]) -> Config:
     preset = merged.get("preset", Config.preset)
     if preset not in PRESETS:
         raise ConfigError(f"preset: got {preset!r}, expected one of {', '.join(PRESETS)}")
-    values = {**PRESETS[preset], **merged, "env_settings": env_settings}
+    base = algo_defaults(merged.get("algo", Config.algo)) if algo_defaults else {}
+    values = {**base, **PRESETS[preset], **merged, "env_settings": env_settings}
     cfg = coerce_fields(Config, values)
     return validate(cfg)
 

@@ -49,6 +49,39 @@ def test_defaults_keep_todays_behaviour_and_paper_preset_takes_the_authors_detai
         {"mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False}
 
 
+def test_an_algorithms_defaults_sit_between_the_fields_and_the_preset(monkeypatch):
+    """The layer that the latent study's choice of `fle` defaults goes into: it reaches `fle`
+    only, never MADDPG (whose others_actions is the same field), and never the paper preset."""
+    from dataclasses import replace
+
+    from fle.training import make_config
+
+    chosen = {"others_actions": "policy", "mi_coef": 1.0, "latent_corr": 0.9}
+    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults=chosen))
+    fle = make_config({"algo": "fle"})
+    assert (fle.others_actions, fle.mi_coef, fle.latent_corr) == ("policy", 1.0, 0.9)
+    assert make_config({"algo": "maddpg"}).others_actions == "batch"
+    # the paper preset names them all, so it is the paper whatever the defaults become
+    paper = make_config({"algo": "fle", "preset": "paper"})
+    assert (paper.others_actions, paper.mi_coef, paper.latent_corr) == ("policy", 0.0, 0.0)
+    # a file, a flag or --set still wins
+    assert make_config({"algo": "fle"}, {"mi_coef": 0.25}).mi_coef == 0.25
+    # the defaults are coerced and checked like any layer
+    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults={"mi_coef": -1.0}))
+    with pytest.raises(ConfigError, match="mi_coef"):
+        make_config({"algo": "fle"})
+
+
+def test_an_algorithms_defaults_must_name_config_fields():
+    from dataclasses import replace
+
+    from fle.algos import register_algo
+
+    with pytest.raises(ValueError, match="name no config field: mi_coeff"):
+        register_algo(replace(ALGOS["fle"], name="fle_typo", defaults={"mi_coeff": 1.0}))
+    assert "fle_typo" not in ALGOS
+
+
 @pytest.mark.parametrize("over,message", [
     ({"others_actions": "mine"}, "others_actions"),
     ({"agent_updates": "turns"}, "agent_updates"),

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
+from typing import Any
 
 from fle.algos.fle import FLE, FLEIndependent
 from fle.algos.maddpg import MADDPG, PSDDPG
+from fle.config import Config
 
 
 @dataclass(frozen=True)
@@ -13,6 +15,11 @@ class AlgoSpec:
     name: str
     cls: type
     description: str
+    # Settings this algorithm uses unless a preset, a file, a flag or --set says otherwise (a layer
+    # just above the fields' own defaults, below the preset: `fle.config.build_config`). Fields such
+    # as others_actions apply to several algorithms, so an algorithm's choice lives here, not in
+    # the field's default.
+    defaults: dict[str, Any] = field(default_factory=dict)
 
 
 ALGOS: dict[str, AlgoSpec] = {}
@@ -21,12 +28,21 @@ ALGOS: dict[str, AlgoSpec] = {}
 def register_algo(spec: AlgoSpec) -> AlgoSpec:
     if spec.name in ALGOS:
         raise ValueError(f"algorithm '{spec.name}' is already registered")
+    unknown = sorted(set(spec.defaults) - {f.name for f in fields(Config)})
+    if unknown:
+        raise ValueError(f"algorithm '{spec.name}': defaults name no config field: {', '.join(unknown)}")
     ALGOS[spec.name] = spec
     return spec
 
 
 def algo_names() -> list[str]:
     return list(ALGOS)
+
+
+def algo_defaults(name: str) -> dict[str, Any]:
+    """An algorithm's own defaults ({} for a name not registered: the config check reports it)."""
+    spec = ALGOS.get(name)
+    return dict(spec.defaults) if spec else {}
 
 
 for _spec in (

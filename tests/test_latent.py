@@ -72,6 +72,12 @@ def test_an_algorithms_defaults_sit_between_the_fields_and_the_preset(monkeypatc
         make_config({"algo": "fle"})
 
 
+def test_fle_without_a_shared_latent_takes_fles_defaults():
+    """Table 1's FLE-against-FLE-without-a-shared-latent test compares like with like."""
+    assert ALGOS["fle_indep"].defaults == ALGOS["fle"].defaults
+    assert ALGOS["maddpg"].defaults == {} and ALGOS["ps_ddpg"].defaults == {}
+
+
 def test_an_algorithms_defaults_must_name_config_fields():
     from dataclasses import replace
 

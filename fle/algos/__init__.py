@@ -45,9 +45,16 @@ def algo_defaults(name: str) -> dict[str, Any]:
     return dict(spec.defaults) if spec else {}
 
 
+# FLE's own defaults, the latent study's choice (docs/latent.md; empty: FLE as the paper states it
+# until the study is complete). fle_indep takes the same, so that the Sec. 4.4 ablation differs
+# from fle in the shared latent alone.
+FLE_DEFAULTS: dict[str, Any] = {}
+
 for _spec in (
-    AlgoSpec("fle", FLE, "FLE-MADDPG: feudal commander, one shared latent z_g, no action noise (Sec. 3)"),
-    AlgoSpec("fle_indep", FLEIndependent, "FLE without a shared latent: one eps per agent (Sec. 4.4)"),
+    AlgoSpec("fle", FLE, "FLE-MADDPG: feudal commander, one shared latent z_g, no action noise (Sec. 3)",
+             FLE_DEFAULTS),
+    AlgoSpec("fle_indep", FLEIndependent, "FLE without a shared latent: one eps per agent (Sec. 4.4)",
+             FLE_DEFAULTS),
     AlgoSpec("maddpg", MADDPG, "MADDPG: per-agent actors, centralised critics, OU noise (Sec. 2.3)"),
     AlgoSpec("ps_ddpg", PSDDPG, "Parameter-sharing DDPG: one actor with agent index, local critic (Sec. 4.2)"),
 ):

@@ -158,6 +158,26 @@ def test_partners_from_their_policies_are_detached():
     assert g[0].abs().sum() > 0 and g[1].abs().sum() == 0 and g[2].abs().sum() == 0
 
 
+def test_update_with_partners_from_their_policies_moves_only_the_actor_whose_q_it_is(monkeypatch):
+    """In a real update: with the actor loss cut down to Q_0, agent 0's actor moves and no
+    other's (their actions enter Q_0 detached; Adam from a fresh state leaves a zero gradient
+    at zero)."""
+    import fle.algos.maddpg as maddpg
+
+    whole = maddpg.actor_loss
+    monkeypatch.setattr(maddpg, "actor_loss", lambda q_pi: whole(q_pi[:, :1]))
+    learner = make("maddpg", others_actions="policy")
+    def per_agent():  # every layer's weights and biases, [agent, ...] each
+        weights, biases = learner.actor.split(learner.actor.flat.detach().clone())
+        return weights + biases
+
+    first = per_agent()
+    learner.update(batch())
+    now = per_agent()
+    moved = [any(not torch.equal(a[i], b[i]) for a, b in zip(first, now)) for i in range(N)]
+    assert moved[0] and not any(moved[1:]), moved
+
+
 # -- pre-activation penalty and output init -----------------------------------------------------
 def test_preact_penalty_value_and_gradient_on_a_tiny_network():
     torch.manual_seed(0)
@@ -529,13 +549,17 @@ def test_latent_mse_is_a_column_only_with_the_latent_usage_term():
 
 
 def test_update_with_the_latent_usage_term_trains_the_regressor_and_logs_it():
-    learner = make("fle", mi_coef=1.0)
+    learner, without = make("fle", mi_coef=1.0), make("fle")
     before = [p.detach().clone() for p in learner.latent_regressor.parameters()]
-    critic_before = [p.detach().clone() for p in learner.critic.parameters()]
+    assert torch.equal(learner.critic.flat, without.critic.flat)  # the same critics at the start
+    torch.manual_seed(7)  # the same z' draws for the critic targets of both updates
     logs = learner.update(batch())
     assert "fle/latent_mse" in logs and logs["fle/latent_mse"] > 0
     assert any(not torch.equal(p, q) for p, q in zip(before, learner.latent_regressor.parameters()))
-    assert learner.critic.flat.shape == critic_before[0].shape
+    # the term never reaches the critics: their step is the one without it, bit for bit
+    torch.manual_seed(7)
+    without.update(batch())
+    assert torch.equal(learner.critic.flat, without.critic.flat)
 
 
 # -- a shared pi_theta1 -------------------------------------------------------------------------
@@ -654,6 +678,67 @@ def test_diagnostics_columns_in_metrics(runs, algo):
             assert all(math.isfinite(v) and v >= 0 for v in values.values())
     else:
         assert not any(k in rows[0] for k in latent)
+
+
+class StubFLE:
+    """A policy with known parts: a = alpha * z + beta * o[..., :A] (+ a fixed ``offset`` per
+    agent), z ~ N(0, 1) one per sample, mu = o[:, 0, :2]; what `latent_diagnostics` must recover."""
+
+    device = torch.device("cpu")
+
+    def __init__(self, alpha=0.0, beta=0.0, offset=None, act_dim=2):
+        self.alpha, self.beta, self.offset, self.act_dim = alpha, beta, offset, act_dim
+
+    def policy(self, o, latent="sample"):
+        z = torch.zeros(o.shape[0], 1, 1) if latent == "mean" else torch.randn(o.shape[0], 1, 1)
+        a = self.alpha * z + self.beta * o[..., :self.act_dim]
+        if self.offset is not None:
+            a = a + torch.as_tensor(self.offset, dtype=torch.float32).view(1, -1, 1)
+        return a, {"mu": o[:, 0, :2]}
+
+
+def test_latent_diagnostics_recover_known_spreads():
+    from fle.diagnostics import latent_diagnostics
+
+    states = np.random.default_rng(3).normal(size=(16, 2, 4)).astype(np.float32)
+    by_hand = {"state": 3.0 * states[..., :2].std(0, ddof=1).mean(), "mu": states[:, 0, :2].std(0, ddof=1).mean()}
+    ignores_z = latent_diagnostics(StubFLE(alpha=0.0, beta=3.0), states)
+    assert ignores_z["fle/z_spread"] == 0.0  # a decoder that ignores z_g has no spread over it
+    assert ignores_z["fle/state_spread"] == pytest.approx(by_hand["state"], rel=1e-5)
+    assert ignores_z["fle/mu_state_std"] == pytest.approx(by_hand["mu"], rel=1e-5)
+    # z spread: alpha times the std of the same 64 draws per state, whatever the state part adds
+    one = latent_diagnostics(StubFLE(alpha=1.0), states)["fle/z_spread"]
+    assert 0.8 < one < 1.2  # the std of N(0, 1) over 64 draws, averaged over 16 states
+    assert latent_diagnostics(StubFLE(alpha=0.5, beta=3.0), states)["fle/z_spread"] == pytest.approx(0.5 * one, rel=1e-5)
+    assert latent_diagnostics(StubFLE(alpha=0.0, beta=0.0), states)["fle/state_spread"] == 0.0
+    # saturation: the share of components beyond 0.99 (agent 0 at 0.995, agent 1 at 0.98)
+    sat = latent_diagnostics(StubFLE(offset=[0.995, 0.98]), states)["fle/saturation"]
+    assert sat == pytest.approx(0.5)
+    # its own RNG stream: computing them leaves training's draws alone
+    torch.manual_seed(0)
+    expected = torch.rand(3)
+    torch.manual_seed(0)
+    latent_diagnostics(StubFLE(alpha=1.0), states)
+    assert torch.equal(torch.rand(3), expected)
+
+
+@pytest.mark.parametrize("algo", ["fle", "fle_indep"])
+def test_fle_explores_by_what_the_sampled_latent_adds_to_the_action_at_its_mean(algo):
+    """explore/action_std for FLE: the action collected is the policy at a sampled z_g, and the
+    policy's own action (what exploration is measured against) is the policy at z_g = mu."""
+    learner = make(algo)
+    learner.start_exploring(4, np.random.default_rng(0))
+    obs = np.random.default_rng(1).normal(size=(4, N, OBS)).astype(np.float32)
+    o = torch.as_tensor(obs)
+    with torch.no_grad():  # as `act` calls them
+        torch.manual_seed(5)
+        collected, own = learner.explore(o)
+        at_mean, _ = learner.policy(o, latent="mean")
+        torch.manual_seed(5)
+        sampled, _ = learner.policy(o)  # the same eps draw: the action at that z_g
+    np.testing.assert_allclose(own, at_mean.numpy(), atol=1e-6)
+    np.testing.assert_allclose(collected, sampled.numpy(), atol=1e-6)
+    assert np.abs(collected - own).max() > 1e-4  # the latent moves an untrained policy
 
 
 def test_explore_std_of_maddpg_is_the_ou_noise_scale(runs):

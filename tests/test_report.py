@@ -13,10 +13,10 @@ import pytest
 import yaml
 
 from fle.cli import main
-from fle.config import build_config
 from fle.fields import ConfigError
 from fle.report import read_paper_results
 from fle.sweep import plan
+from fle.training import make_config
 
 ROOT = Path(__file__).resolve().parents[1]
 SPECS = ROOT / "configs" / "sweeps"
@@ -27,11 +27,11 @@ TABLE1_SETTINGS = {("waterworld", 2), ("waterworld", 5), ("waterworld", 10),
 
 # -- the sweep specs ----------------------------------------------------------------------------
 def expand(name: str, tmp_path):
-    """Every run of a spec, with its resolved config."""
+    """Every run of a spec, with its resolved config (as the sweep resolves it: algorithms' defaults included)."""
     args = Namespace(config=str(SPECS / name), set=[], seeds=None, seed_list=None, algos=None,
                      out=str(tmp_path / name), only=None)
     _, runs, layers = plan(args)
-    return [(r, build_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed})) for r in runs]
+    return [(r, make_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed})) for r in runs]
 
 
 @pytest.mark.parametrize("name,settings,seeds,preset", [
@@ -80,6 +80,20 @@ def test_paper_budget_specs_take_the_paper_preset_and_budget(tmp_path):
             assert (c.update_every, c.updates_per_round, c.n_envs) == (1, 1, 1)
             assert c.steps == {"waterworld": 20_000_000, "multiwalker": 3_000_000}[c.env]
             assert c.agent_updates == ("joint" if c.algo == "ps_ddpg" else "sequential")
+
+
+def test_the_paper_preset_benchmark_times_the_specs_own_configs(tmp_path):
+    """`fle bench train --items 8` times the 2-agent points of table1_paper.yaml as they run."""
+    from fle.bench.train_bench import PAPER_BUDGET_STEPS, paper_config
+    from fle.config import to_dict
+
+    spec = {(c.env, c.algo): c for _, c in expand("table1_paper.yaml", tmp_path) if c.agents == 2 and c.seed == 0}
+    assert {env for env, _ in spec} == set(PAPER_BUDGET_STEPS)
+    not_in_an_update = {"eval_every", "eval_episodes", "checkpoint_every"}
+    for (env, algo), c in spec.items():
+        ours, theirs = to_dict(paper_config(env, algo)), to_dict(c)
+        assert {k: v for k, v in ours.items() if k not in not_in_an_update} == \
+            {k: v for k, v in theirs.items() if k not in not_in_an_update}, (env, algo)
 
 
 def test_cpu_specs_give_one_budget_per_environment(tmp_path):

@@ -23,9 +23,9 @@
 #                 plots the average reward during training, over 50 runs)
 #   wall time     ~35 min on 2 workers alone (estimated as in table1.yaml: Waterworld N = 5 at
 #                 440 env steps per CPU-second, Multi-Walker N = 2 at 570, plus ~5 CPU-s per run
-#                 and ~3 s per evaluation)
-#   machine       the 2-core x86_64 development machine (Intel Xeon, KVM guest), one torch
-#                 thread per run
+#                 and ~3 s per evaluation); measured: these 40 runs ran inside Table 1's sweep
+#                 (results/figure4 copies them), 3,137 s of run time together, 26 min on 2 workers
+#   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
 
 steps: 30000
 eval_every: 5000

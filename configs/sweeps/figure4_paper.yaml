@@ -13,9 +13,10 @@
 #   updates             one per env step after 10,000 steps
 #   evaluation          every 200,000 steps (Waterworld) or 50,000 (Multi-Walker), 10 episodes:
 #                       the curves' points
-#   wall time           not measured on a GPU; on the 2-core development CPU, 6.8 paper-size
-#                       updates per second for 2 agents (docs/performance.md, item 3), ~5 days
-#                       for one 2-walker run and more for 5-agent Waterworld: for accelerators
+#   wall time           not measured on a GPU; on the 2-core development CPU a 2-walker
+#                       run is ~8 days of FLE updates (docs/performance.md, items 3 and 8; a
+#                       lower bound) and 5-agent Waterworld more: for accelerators
+#                       (`fle bench train --items 8 --device cuda` times it on a GPU)
 #   machine             a GPU machine or a Ray cluster (below)
 #
 #   ray start --head --num-cpus 16                   # on the head node

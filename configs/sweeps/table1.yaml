@@ -14,9 +14,10 @@
 #   updates       ~1,800 per run (4 every 8 iterations of the 8 env copies, after 1,000 steps)
 #   evaluation    every 5,000 steps, 10 episodes (the final one is the table's; the ones before
 #                 it are the pilot's and Figure 4's points)
-#   wall time     ~97 min on 2 workers (estimated, not yet run)
-#   machine       the 2-core x86_64 development machine (Intel Xeon, KVM guest), one torch
-#                 thread per run
+#   wall time     measured: 105 min on 2 workers on 2026-12-14 (the pilot's 18 MADDPG runs in
+#                 15 min, then the other 102 in 90 min, beside other work;
+#                 results/table1/provenance.json and runs/sweep.json); ~97 min estimated before
+#   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
 #
 # How the wall time was estimated: CPU time of `fle train` runs of 400 and 1,200 steps (cpu
 # preset, learning_starts 256, one torch thread), MADDPG and FLE at each setting; the difference

@@ -16,12 +16,13 @@
 #                 same steps hold more episodes than that
 #   updates       one per env step after 10,000 steps: ~2e7 (Waterworld), ~3e6 (Multi-Walker)
 #   evaluation    every 200,000 steps (Waterworld) or 50,000 (Multi-Walker), 10 episodes
-#   wall time     not measured on a GPU. On the 2-core development CPU the paper-size update
-#                 of 2 agents runs at 6.8 per second (docs/performance.md, item 3): one
-#                 2-agent Waterworld run would take ~34 days, a 2-walker run ~5 days, so this
-#                 spec is for accelerators. When a GPU is available, measure updates/s of the
-#                 `paper` preset there and write the projected time of one run in
-#                 docs/performance.md
+#   wall time     not measured on a GPU. On the 2-core development CPU the paper preset's
+#                 2-agent updates run at 0.57x (FLE) to 0.99x (PS-DDPG) the rate of a joint
+#                 MADDPG update at the paper's sizes, 6.8 per second (docs/performance.md,
+#                 items 3 and 8): one 2-agent Waterworld run is ~60 days of updates for FLE,
+#                 a 2-walker run ~8 days (lower bounds), so this spec is for accelerators.
+#                 When a GPU is available: `fle bench train --items 8 --device cuda`, and
+#                 write the projected time of one run in docs/performance.md
 #   machine       a GPU machine or a Ray cluster (below)
 #
 # On a Ray cluster (docs/experiments.md, "A sweep on a Ray cluster"): the same `fle` on every

@@ -11,9 +11,14 @@
 7. agents updated in turn (``agent_updates: sequential``, FLE with partners from their policies
    and the latent-usage term): time per update against the joint update, and against the
    sequential step as first written (every agent's network differentiated at each agent's step,
-   Adam stepped whole and all but one group restored), for N = 2, 5, 10.
+   Adam stepped whole and all but one group restored), for N = 2, 5, 10;
+8. the ``paper`` preset as run (``--device`` picks where): updates per second of each
+   algorithm's paper-preset learner on the 2-agent settings of ``configs/sweeps/table1_paper.yaml``
+   (FLE's commander and sequential updates included), against item 3's joint MADDPG update at
+   the paper's sizes measured in the same run, and the hours of updates in one paper-budget run
+   (a lower bound: env steps and evaluations come on top).
 
-``--items 1 7`` runs only those items.
+``--items 1 7`` runs only those items (item 8 is not in the default set: ``--items 8``).
 """
 
 from __future__ import annotations
@@ -301,6 +306,64 @@ def sequential_cost(seconds: float) -> dict:
     return out
 
 
+# The paper-budget specs' steps per run (configs/sweeps/table1_paper.yaml; a test keeps them equal).
+PAPER_BUDGET_STEPS = {"waterworld": 20_000_000, "multiwalker": 3_000_000}
+
+
+def paper_config(env_name: str, algo: str):
+    """A 2-agent point of the paper-budget specs: the paper preset and budget, PS-DDPG's updates
+    joint (one shared actor; the specs say why)."""
+    from fle.training import make_config
+
+    return make_config({"env": env_name, "agents": 2, "algo": algo, "preset": "paper",
+                        "steps": PAPER_BUDGET_STEPS[env_name],
+                        **({"agent_updates": "joint"} if algo == "ps_ddpg" else {})})
+
+
+def paper_preset_rates(seconds: float, device: torch.device) -> dict:
+    out = {}
+    for env_name in PAPER_BUDGET_STEPS:
+        work, runs = {}, {}
+        for algo in ALGOS:
+            cfg = paper_config(env_name, algo)
+            env = make_env(cfg, 1, 0)
+            obs_dim, act_dim = env.obs_dim, env.act_dim
+            env.close()
+            torch.manual_seed(0)
+            learner = ALGOS[algo].cls(cfg, 2, obs_dim, act_dim, device)
+            g = torch.Generator().manual_seed(0)
+            rows = learner.batch_rows
+            b = Batch(*(t.to(device) for t in (
+                torch.randn(rows, 2, obs_dim, generator=g), torch.rand(rows, 2, act_dim, generator=g) * 2 - 1,
+                torch.randn(rows, 2, generator=g), torch.randn(rows, 2, obs_dim, generator=g), torch.zeros(rows))))
+            moments = (torch.zeros(2, device=device), torch.ones(2, device=device))  # reward_norm_mode buffer
+            work[algo] = ((lambda l=learner, b=b: l.update(b, moments)), 1)
+            runs[algo] = (cfg.steps - cfg.learning_starts) * cfg.updates_per_round / cfg.update_every
+        reference = learner_for("maddpg", 2, PAPER_SIZES)  # item 3's update, on the CPU
+        rb = random_batch(2, PAPER_SIZES["batch_size"])
+        work["item3_joint_maddpg_cpu"] = (lambda: reference.update(rb), 1)
+
+        def synced(step):  # a CUDA update is timed when it has finished
+            def run():
+                step()
+                if device.type == "cuda":
+                    torch.cuda.synchronize(device)
+            return run
+
+        rates = interleaved_rates({k: (synced(f), u) for k, (f, u) in work.items()}, len(work) * seconds)
+        ref = rates["item3_joint_maddpg_cpu"]["best"]
+        out[env_name] = {}
+        for algo in ALGOS:
+            r = rates[algo]["best"]
+            hours = runs[algo] / r / 3600
+            out[env_name][algo] = {"updates_per_s": r, "over_item3": slice_ratio(rates, algo, "item3_joint_maddpg_cpu"),
+                                   "updates_per_run": runs[algo], "update_hours_per_run": hours}
+            print(f"[8] paper preset on {device.type}, {env_name} N = 2, {algo}: {r:.2f} updates/s "
+                  f"({r / ref:.2f}x item 3's joint MADDPG update on the CPU); one paper-budget run "
+                  f"({PAPER_BUDGET_STEPS[env_name]:,} steps, {runs[algo]:.2e} updates): {hours:,.0f} h of updates")
+    return out
+
+
 def main(argv: list[str]) -> int:
     p = ArgParser(prog="fle bench train", description=__doc__)
     p.add_argument("--json", help="write the results here")
@@ -312,8 +375,10 @@ def main(argv: list[str]) -> int:
     p.add_argument("--benchmarl-repeats", type=bounded(int, min=1), default=2,
                    help="alternating runs of each side for item 2; the best of each counts (default 2)")
     p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
-    p.add_argument("--items", type=bounded(int, min=1, max=7), nargs="+", default=list(range(1, 8)),
-                   help="the items to run (default: all, 1-7)")
+    p.add_argument("--items", type=bounded(int, min=1, max=8), nargs="+", default=list(range(1, 8)),
+                   help="the items to run (default: 1-7; 8, the paper preset as run, only when named)")
+    p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="cpu",
+                   help="where item 8's paper-preset learners run (default cpu; auto: cuda when there is one)")
     args = p.parse_args(argv)
     items = set(args.items)
     torch.set_num_threads(args.threads)
@@ -339,6 +404,10 @@ def main(argv: list[str]) -> int:
         result["collection_frames_per_s_by_workers"] = collection_rates(args.seconds)
     if 7 in items:
         result["sequential"] = sequential_cost(args.seconds)
+    if 8 in items:
+        from fle.training import resolve_device
+
+        result["paper_preset"] = paper_preset_rates(args.seconds, resolve_device(args.device))
     if 2 in items and not args.skip_benchmarl:
         bm = vs_benchmarl(args.benchmarl_budget, args.threads, args.benchmarl_repeats)
         result["vs_benchmarl"] = bm

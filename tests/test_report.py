@@ -9,6 +9,7 @@ import re
 from argparse import Namespace
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -94,6 +95,31 @@ def test_the_paper_preset_benchmark_times_the_specs_own_configs(tmp_path):
         ours, theirs = to_dict(paper_config(env, algo)), to_dict(c)
         assert {k: v for k, v in ours.items() if k not in not_in_an_update} == \
             {k: v for k, v in theirs.items() if k not in not_in_an_update}, (env, algo)
+
+
+def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
+    """The learning curves' line and band (Figure 4's layout): mean and s.e. over seeds at each x,
+    rows without the metric skipped, a run on another grid interpolated onto the union grid,
+    which is cut to the range every run covers."""
+    from fle.report import Run, band
+
+    def run(points):  # (x, y) rows, with a logging row in between that has no evaluation
+        rows = []
+        for x, y in points:
+            rows += [{"env_steps": str(x), "eval/return_mean": str(y)}, {"env_steps": str(x + 1), "eval/return_mean": ""}]
+        return Run(Path("r"), {}, "complete", points[-1][0], rows, None)
+
+    a = run([(0, 1.0), (10, 3.0), (20, 5.0)])
+    b = run([(0, 3.0), (10, 7.0), (20, 9.0)])
+    c = run([(0, 2.0), (20, 4.0), (30, 0.0)])  # no row at 10: 3.0 there by interpolation
+    x, mean, se = band([a, b, c], "env_steps", "eval/return_mean")
+    assert x.tolist() == [0, 10, 20]  # 30 is past the range of a and b
+    at10 = np.array([3.0, 7.0, 3.0])
+    assert mean.tolist() == pytest.approx([2.0, at10.mean(), 6.0])
+    assert se[1] == pytest.approx(at10.std(ddof=1) / math.sqrt(3))
+    assert se[0] == pytest.approx(1.0 / math.sqrt(3))  # values 1, 3, 2: std 1
+    x1, m1, s1 = band([a], "env_steps", "eval/return_mean")
+    assert m1.tolist() == [1.0, 3.0, 5.0] and s1.tolist() == [0.0, 0.0, 0.0]  # one seed: no band
 
 
 def test_cpu_specs_give_one_budget_per_environment(tmp_path):

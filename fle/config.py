@@ -29,6 +29,9 @@ class Config:
     agents: int = F(2, "Number of agents.", min=1)
     algo: str = F("maddpg", "Algorithm: fle, fle_indep, maddpg or ps_ddpg (see `fle list`).")
     preset: str = F("cpu", "Hyperparameter preset: 'cpu' (default, small and fast) or 'paper'.")
+    algo_defaults: bool = F(True, "Use the algorithm's own defaults (`fle list`; fle's are the latent study's "
+                            "choice, docs/latent.md); false: the fields' own, for fle FLE as the paper's text "
+                            "states it. Only fills what no layer sets; the paper preset sets them all anyway.")
     env_preset: str = F("paper", "Environment preset (see `fle list`); 'default' for the env's own defaults.")
     steps: int = F(20_000, "Environment steps to train for (summed over the n_envs copies).", min=1)
     seed: int = F(0, "Seed of every random generator (Python, NumPy, torch, environments).", min=0)
@@ -207,9 +210,11 @@ def build_config(*layers: dict[str, Any], algo_defaults: Callable[[str], dict[st
     preset = merged.get("preset", Config.preset)
     if preset not in PRESETS:
         raise ConfigError(f"preset: got {preset!r}, expected one of {', '.join(PRESETS)}")
-    base = algo_defaults(merged.get("algo", Config.algo)) if algo_defaults else {}
-    values = {**base, **PRESETS[preset], **merged, "env_settings": env_settings}
+    values = {**PRESETS[preset], **merged, "env_settings": env_settings}
     cfg = coerce_fields(Config, values)
+    base = algo_defaults(cfg.algo) if algo_defaults and cfg.algo_defaults else {}
+    if base:  # the layer under the preset, switched by the (coerced) algo_defaults field
+        cfg = coerce_fields(Config, {**base, **values})
     return validate(cfg)
 
 

@@ -412,8 +412,9 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
 
 def comparable(cfg_dict: dict) -> dict:
     """The settings that must match for a checkpoint to belong to a config (``steps`` may grow:
-    a resumed run can be extended)."""
-    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device", "steps")}
+    a resumed run can be extended; ``algo_defaults`` only says how the fields no layer set were
+    filled, and the values it filled are compared themselves)."""
+    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device", "steps", "algo_defaults")}
 
 
 def restore(run: RunFolder, cfg: Config, loop) -> np.ndarray:

@@ -66,6 +66,9 @@ def test_an_algorithms_defaults_sit_between_the_fields_and_the_preset(monkeypatc
     assert (paper.others_actions, paper.mi_coef, paper.latent_corr) == ("policy", 0.0, 0.0)
     # a file, a flag or --set still wins
     assert make_config({"algo": "fle"}, {"mi_coef": 0.25}).mi_coef == 0.25
+    # algo_defaults=false (as --set gives it, a string): the fields' own, FLE as the paper states it
+    plain = make_config({"algo": "fle", "algo_defaults": "false"})
+    assert (plain.others_actions, plain.mi_coef, plain.latent_corr, plain.algo_defaults) == ("batch", 0.0, 0.0, False)
     # the defaults are coerced and checked like any layer
     monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults={"mi_coef": -1.0}))
     with pytest.raises(ConfigError, match="mi_coef"):

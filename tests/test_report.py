@@ -122,6 +122,53 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
     assert m1.tolist() == [1.0, 3.0, 5.0] and s1.tolist() == [0.0, 0.0, 0.0]  # one seed: no band
 
 
+EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml")),
+              ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
+
+
+@pytest.mark.parametrize("spec", EVERY_SPEC, ids=lambda p: p.name)
+def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp_path, monkeypatch):
+    """The latent study will give `fle` (and `fle_indep`) defaults of their own; every committed
+    spec must resolve to the same runs with any such defaults, or the committed results would
+    change meaning. The candidate below turns on every setting the study varies."""
+    from dataclasses import replace
+
+    from fle.algos import ALGOS as REGISTRY
+    from fle.config import to_dict
+
+    def resolved():
+        args = Namespace(config=str(spec), set=[], seeds=None, seed_list=None, algos=None,
+                         out=str(tmp_path / "out"), only=None)
+        _, runs, layers = plan(args)
+        return {(r.point, r.algo, r.seed): to_dict(make_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed}))
+                for r in runs}
+
+    before = resolved()
+    candidate = {"others_actions": "policy", "preact_l2": 1e-3, "out_init": 3e-3, "grad_clip": 1.0,
+                 "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer", "agent_updates": "sequential",
+                 "mi_coef": 1.0, "latent_corr": 0.9, "share_local_latent": True}
+    for algo in ("fle", "fle_indep"):
+        monkeypatch.setitem(REGISTRY, algo, replace(REGISTRY[algo], defaults=candidate))
+    assert make_config({"algo": "fle"}).mi_coef == 1.0  # the candidate does reach a bare `fle`
+    after = resolved()
+    changed = sorted(k for k in before if before[k] != after[k])
+    assert not changed, changed[:3]
+
+
+@pytest.mark.parametrize("spec,folder,options,complete", [
+    ("table1.yaml", "table1", {}, 120),
+    ("figure4.yaml", "figure4", {}, 40),
+    ("table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18),
+])
+def test_committed_runs_still_belong_to_their_spec(spec, folder, options, complete):
+    """`fle sweep` on the committed run folders finds every run complete and made with the
+    spec's settings as it resolves today (a changed default would make it refuse them)."""
+    args = Namespace(config=str(SPECS / spec), set=[], seeds=None, seed_list=options.get("seed_list"),
+                     algos=options.get("algos"), out=str(ROOT / "results" / folder / "runs"), only=None)
+    _, runs, _ = plan(args)  # reads the folders, writes nothing
+    assert [r.action for r in runs].count("skip") == len(runs) == complete
+
+
 def test_cpu_specs_give_one_budget_per_environment(tmp_path):
     steps = {(c.env, c.agents): c.steps for _, c in expand("table1.yaml", tmp_path)}
     assert set(steps.values()) == {30_000}  # the same at every N: the scaling plot compares like with like

@@ -27,6 +27,9 @@
 #                 (results/figure4 copies them), 3,137 s of run time together, 26 min on 2 workers
 #   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
 
+# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
+# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
+algo_defaults: false
 steps: 30000
 eval_every: 5000
 eval_episodes: 10

@@ -29,6 +29,9 @@
 # holds (docs/experiments.md, "A sweep on a Ray cluster").
 
 preset: paper
+# The paper preset names every setting the latent study varies, so `fle`'s own defaults never
+# reach these runs; said again here so that the spec reads alone.
+algo_defaults: false
 eval_episodes: 10
 
 sweep:

@@ -32,6 +32,9 @@
 # machine shared like that, expect up to twice as long. The settings run from the cheapest to
 # the dearest, so an interrupted sweep (the same command continues it) has whole settings done.
 
+# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
+# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
+algo_defaults: false
 steps: 30000
 eval_every: 5000
 eval_episodes: 10

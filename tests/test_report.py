@@ -156,15 +156,18 @@ def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp
 
 
 @pytest.mark.parametrize("spec,folder,options,complete", [
-    ("table1.yaml", "table1", {}, 120),
-    ("figure4.yaml", "figure4", {}, 40),
-    ("table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18),
-])
+    (SPECS / "table1.yaml", "table1", {}, 120),
+    (SPECS / "figure4.yaml", "figure4", {}, 40),
+    (SPECS / "table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18),
+    *((ROOT / "configs" / "latent_study.yaml", "latent", {"only": only}, 90) for only in (
+        "env=two_cars,agents=2", "env=turnplate,agents=5", "env_preset=didactic", "env=two_cars,agents=8")),
+], ids=lambda v: getattr(v, "name", None))
 def test_committed_runs_still_belong_to_their_spec(spec, folder, options, complete):
     """`fle sweep` on the committed run folders finds every run complete and made with the
     spec's settings as it resolves today (a changed default would make it refuse them)."""
-    args = Namespace(config=str(SPECS / spec), set=[], seeds=None, seed_list=options.get("seed_list"),
-                     algos=options.get("algos"), out=str(ROOT / "results" / folder / "runs"), only=None)
+    args = Namespace(config=str(spec), set=[], seeds=None, seed_list=options.get("seed_list"),
+                     algos=options.get("algos"), out=str(ROOT / "results" / folder / "runs"),
+                     only=options.get("only"))
     _, runs, _ = plan(args)  # reads the folders, writes nothing
     assert [r.action for r in runs].count("skip") == len(runs) == complete
 

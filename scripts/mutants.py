@@ -198,6 +198,30 @@ MUTANTS = [
       "else food_n == self.n_coop", "else food_n >= self.n_coop", "tests/test_waterworld.py"),
     m("env.waterworld_poison_free", "poison costs nothing", "fle/envs/waterworld.py",
       "value[self._poison] = s.poison_reward * hit", "value[self._poison] = 0.0 * hit", "tests/test_waterworld.py"),
+    # -- the latent's diagnostics and exploration (issue 12) ------------------------------------
+    m("latent.z_spread_over_states", "fle/z_spread measured over states at the mean, not over z_g",
+      "fle/diagnostics.py", 'return {"fle/z_spread": sampled.std(1).mean().item(),',
+      'return {"fle/z_spread": at_mean.std(0).mean().item(),', "tests/test_latent.py", "-k", "recover_known"),
+    m("latent.saturation_threshold", "saturation counted from 0.98", "fle/diagnostics.py",
+      "(sampled.abs() > SATURATED)", "(sampled.abs() >= 0.98)", "tests/test_latent.py", "-k", "recover_known"),
+    m("latent.explore_against_zero", "FLE's exploration measured against the action at z_g = 0",
+      "fle/algos/fle.py", "torch.cat([z_g, mu.unsqueeze(1).expand_as(z_g)])", "torch.cat([z_g, torch.zeros_like(z_g)])",
+      "tests/test_latent.py", "-k", "explores_by_what"),
+    m("update.partners_not_detached", "partners from their policies carry Q_i's gradient to their actors",
+      "fle/algos/maddpg.py", "else new_act.detach()", "else new_act", "tests/test_latent.py", "-k",
+      "moves_only_the_actor"),
+    # -- config layers -------------------------------------------------------------------------
+    m("config.algo_defaults_over_preset", "an algorithm's defaults override the preset", "fle/config.py",
+      "cfg = coerce_fields(Config, {**base, **values})", "cfg = coerce_fields(Config, {**values, **base})",
+      "tests/test_latent.py", "-k", "algorithms_defaults"),
+    m("config.algo_defaults_switch_ignored", "algo_defaults: false does not leave them out", "fle/config.py",
+      "if algo_defaults and cfg.algo_defaults else {}", "if algo_defaults else {}", "tests/test_latent.py",
+      "-k", "algorithms_defaults"),
+    # -- report --------------------------------------------------------------------------------
+    m("report.band_biased_std", "the curves' standard error from the biased std", "fle/report.py",
+      "ys.std(0, ddof=1) / math.sqrt(len(ys))", "ys.std(0) / math.sqrt(len(ys))",
+      # a node id: the copy holds no configs/ or results/, which other report tests read
+      "tests/test_report.py::test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand"),
 ]
 
 # Edits that cannot change what the code computes, so no test can catch them: each with the

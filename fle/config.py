@@ -31,7 +31,8 @@ class Config:
     preset: str = F("cpu", "Hyperparameter preset: 'cpu' (default, small and fast) or 'paper'.")
     algo_defaults: bool = F(True, "Use the algorithm's own defaults (`fle list`; fle's are the latent study's "
                             "choice, docs/latent.md); false: the fields' own, for fle FLE as the paper's text "
-                            "states it. Only fills what no layer sets; the paper preset sets them all anyway.")
+                            "states it. Only fills what no layer sets; the paper preset names every setting "
+                            "the latent study varies, so it is the paper either way.")
     env_preset: str = F("paper", "Environment preset (see `fle list`); 'default' for the env's own defaults.")
     steps: int = F(20_000, "Environment steps to train for (summed over the n_envs copies).", min=1)
     seed: int = F(0, "Seed of every random generator (Python, NumPy, torch, environments).", min=0)
@@ -139,7 +140,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         "agent_updates": "sequential", "agent_batch": "shared",
         # Our extensions (docs/latent.md) off by name, so that a change of the `fle` defaults
         # chosen by the latent study never reaches the paper as run.
-        "mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False,
+        "mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False, "out_init": None,
         "steps": 1_000_000, "eval_every": 50_000, "log_every": 10_000, "checkpoint_every": 50_000,
     },
 }
@@ -196,9 +197,14 @@ def flatten_env(values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def build_config(*layers: dict[str, Any], algo_defaults: Callable[[str], dict[str, Any]] | None = None) -> Config:
-    """Merge layers (later wins): defaults < the algorithm's own defaults (``algo_defaults(algo)``,
-    from the algorithm registry: ``fle.training.make_config`` passes them) < preset < YAML file <
+# Settings that choose one thing together: a layer above an algorithm's defaults that sets one of
+# them sets the group, so a default for the other (latent_corr beside a user's latent_hold) yields.
+CHOSEN_TOGETHER = (("latent_corr", "latent_hold"),)
+
+
+def build_config(*layers: dict[str, Any], defaults_of: Callable[[str], dict[str, Any]] | None = None) -> Config:
+    """Merge layers (later wins): defaults < the algorithm's own defaults (``defaults_of(algo)``,
+    from the algorithm registry: ``fle.training.make_config`` passes it) < preset < YAML file <
     flags < --set. The preset sits above an algorithm's defaults so that ``paper`` stays the paper
     whatever an algorithm's defaults become."""
     merged: dict[str, Any] = {}
@@ -212,7 +218,10 @@ def build_config(*layers: dict[str, Any], algo_defaults: Callable[[str], dict[st
         raise ConfigError(f"preset: got {preset!r}, expected one of {', '.join(PRESETS)}")
     values = {**PRESETS[preset], **merged, "env_settings": env_settings}
     cfg = coerce_fields(Config, values)
-    base = algo_defaults(cfg.algo) if algo_defaults and cfg.algo_defaults else {}
+    base = defaults_of(cfg.algo) if defaults_of and cfg.algo_defaults else {}
+    for group in CHOSEN_TOGETHER:
+        if any(k in values for k in group):
+            base = {k: v for k, v in base.items() if k not in group}
     if base:  # the layer under the preset, switched by the (coerced) algo_defaults field
         cfg = coerce_fields(Config, {**base, **values})
     return validate(cfg)

@@ -59,7 +59,9 @@ from fle.fields import ArgParser, ConfigError
 
 # Settings that may differ between the seeds of one group: everything else must match, or the
 # group mixes two experiments.
-PER_SEED_KEYS = ("seed", "out", "progress", "device")
+# Config keys that may differ between the runs of one group: per seed, or how a run's unset
+# fields were filled (``algo_defaults``: the values it filled are compared themselves)
+NOT_COMPARED = ("seed", "out", "progress", "device", "algo_defaults")
 # What a setting is; the other settings of a sweep point make the arm.
 SETTING_KEYS = ("env", "agents", "env_preset")
 # Modes that are failures rather than an answer: the within-run split is measured between the
@@ -322,7 +324,7 @@ class Group:
 
     def mixed_settings(self) -> list[str]:
         """Settings (other than the per-seed ones) on which the group's runs disagree."""
-        keys = {k for r in self.runs for k in r.config} - set(PER_SEED_KEYS)
+        keys = {k for r in self.runs for k in r.config} - set(NOT_COMPARED)
         return sorted(k for k in keys if len({json.dumps(r.config.get(k), sort_keys=True) for r in self.runs}) > 1)
 
 

@@ -107,6 +107,9 @@ class RunFolder:
         if not isinstance(data, dict):
             raise RunError(f"'{self.config}' is not a mapping: not an fle run folder")
         data.pop("versions", None)  # the releases the run started on: a record, not a setting
+        # Written before algorithms had defaults of their own: no such layer filled it (a resume
+        # must not record one it never had)
+        data.setdefault("algo_defaults", False)
         return data
 
 

@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from fle.algos import ALGOS, algo_defaults
+from fle.algos import ALGOS, defaults_of
 from fle.buffer import ReplayBuffer
 from fle.config import Config, build_config, to_dict
 from fle.diagnostics import PROBE_COPIES, PROBE_SEED_OFFSET, latent_diagnostics, probe_states
@@ -33,7 +33,7 @@ def make_config(*layers: dict) -> Config:
     """The config of a run: ``build_config``'s layers (defaults < the algorithm's defaults <
     preset < file < flags < --set), then checked against the registries: the algorithm, and the
     environment with its preset, agent count and settings."""
-    cfg = build_config(*layers, algo_defaults=algo_defaults)
+    cfg = build_config(*layers, defaults_of=defaults_of)
     if cfg.algo not in ALGOS:
         raise ConfigError(f"algo: unknown '{cfg.algo}'{did_you_mean(cfg.algo, ALGOS)}, "
                           f"choose one of {', '.join(ALGOS)}")

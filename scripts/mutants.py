@@ -215,7 +215,7 @@ MUTANTS = [
       "cfg = coerce_fields(Config, {**base, **values})", "cfg = coerce_fields(Config, {**values, **base})",
       "tests/test_latent.py", "-k", "algorithms_defaults"),
     m("config.algo_defaults_switch_ignored", "algo_defaults: false does not leave them out", "fle/config.py",
-      "if algo_defaults and cfg.algo_defaults else {}", "if algo_defaults else {}", "tests/test_latent.py",
+      "if defaults_of and cfg.algo_defaults else {}", "if defaults_of else {}", "tests/test_latent.py",
       "-k", "algorithms_defaults"),
     # -- report --------------------------------------------------------------------------------
     m("report.band_biased_std", "the curves' standard error from the biased std", "fle/report.py",

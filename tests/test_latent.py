@@ -88,7 +88,53 @@ def test_an_algorithms_defaults_must_name_config_fields():
 
     with pytest.raises(ValueError, match="name no config field: mi_coeff"):
         register_algo(replace(ALGOS["fle"], name="fle_typo", defaults={"mi_coeff": 1.0}))
-    assert "fle_typo" not in ALGOS
+    with pytest.raises(ValueError, match="may not set preset"):  # a label without its values
+        register_algo(replace(ALGOS["fle"], name="fle_meta", defaults={"preset": "paper"}))
+    assert "fle_typo" not in ALGOS and "fle_meta" not in ALGOS
+
+
+STUDIED = {"others_actions": "policy", "preact_l2": 1e-3, "out_init": 3e-3, "grad_clip": 1.0,
+           "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer", "agent_updates": "sequential",
+           "agent_batch": "own", "mi_coef": 1.0, "latent_corr": 0.9, "share_local_latent": True}
+
+
+def test_the_paper_preset_is_the_paper_whatever_fles_defaults_become(monkeypatch):
+    from dataclasses import replace
+
+    from fle.config import to_dict
+    from fle.training import make_config
+
+    paper = {"algo": "fle", "preset": "paper"}
+    literal = to_dict(make_config(paper, {"algo_defaults": False}))
+    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults=STUDIED))
+    assert make_config({"algo": "fle"}).out_init == 3e-3  # the candidate reaches a bare fle ...
+    chosen = to_dict(make_config(paper))
+    assert {k: v for k, v in chosen.items() if k != "algo_defaults"} == \
+        {k: v for k, v in literal.items() if k != "algo_defaults"}  # ... and not the paper
+
+
+def test_a_default_yields_to_a_setting_chosen_with_it(monkeypatch):
+    """latent_corr and latent_hold choose one latent process together: a user's latent_hold
+    takes the pair, so a default latent_corr does not clash with it."""
+    from dataclasses import replace
+
+    from fle.training import make_config
+
+    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults={"latent_corr": 0.9, "mi_coef": 1.0}))
+    held = make_config({"algo": "fle", "latent_hold": 0})
+    assert (held.latent_hold, held.latent_corr, held.mi_coef) == (0, 0.0, 1.0)
+    assert make_config({"algo": "fle"}).latent_corr == 0.9
+
+
+def test_a_run_written_before_algorithm_defaults_reads_as_without_them(tmp_path):
+    import yaml
+
+    from fle.runs import RunFolder
+
+    run = RunFolder(tmp_path / "old")
+    run.path.mkdir()
+    run.config.write_text(yaml.safe_dump({"env": "two_cars", "agents": 2, "algo": "fle"}))
+    assert run.read_config()["algo_defaults"] is False  # a resume records the layer it never had as off
 
 
 @pytest.mark.parametrize("over,message", [

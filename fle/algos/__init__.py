@@ -23,6 +23,8 @@ class AlgoSpec:
 
 
 ALGOS: dict[str, AlgoSpec] = {}
+NOT_AN_ALGORITHMS_DEFAULT = {"algo", "algo_defaults", "preset", "env", "agents", "env_preset", "env_settings",
+                             "seed", "out", "device", "steps"}
 
 
 def register_algo(spec: AlgoSpec) -> AlgoSpec:
@@ -31,6 +33,9 @@ def register_algo(spec: AlgoSpec) -> AlgoSpec:
     unknown = sorted(set(spec.defaults) - {f.name for f in fields(Config)})
     if unknown:
         raise ValueError(f"algorithm '{spec.name}': defaults name no config field: {', '.join(unknown)}")
+    meta = sorted(set(spec.defaults) & NOT_AN_ALGORITHMS_DEFAULT)
+    if meta:  # these choose what runs and where, or resolve the layers themselves
+        raise ValueError(f"algorithm '{spec.name}': defaults may not set {', '.join(meta)}")
     ALGOS[spec.name] = spec
     return spec
 
@@ -39,7 +44,7 @@ def algo_names() -> list[str]:
     return list(ALGOS)
 
 
-def algo_defaults(name: str) -> dict[str, Any]:
+def defaults_of(name: str) -> dict[str, Any]:
     """An algorithm's own defaults ({} for a name not registered: the config check reports it)."""
     spec = ALGOS.get(name)
     return dict(spec.defaults) if spec else {}

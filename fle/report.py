@@ -77,6 +77,9 @@ HEATMAP = ("same_target", "both_target_1", "both_target_2")
 PAPER_RESULTS = Path(__file__).with_name("paper_results.yaml")
 PAPER_ENV_PRESET = "paper"  # Table 1's settings are the envs' paper presets
 FLE = "fle"
+# The arms a spec runs with `fle`'s own defaults (the latent study's choice) beside the paper's
+# FLE: their sweep points set algo_defaults: true (configs/sweeps/table1.yaml).
+WITH_DEFAULTS = "algo_defaults=True"
 DPI = 100
 PANEL_COLUMNS = 3
 LINE_STYLES = ("-", "--", ":", "-.")
@@ -540,15 +543,33 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
     head = ["env", "N", "", *(paper["algos"][a] for a in algos), *(f"FLE vs {paper['algos'][a]}" for a in others)]
     lines = [f"Table 1 of the paper beside these runs. *ours*: final `{metric}` (the team's return per "
              "evaluation episode, summed over agents), mean ± s.e. over n complete seeds, each algorithm "
-             f"without extra settings, env_preset `{PAPER_ENV_PRESET}`; *paper*: {paper['metric']}, mean ± s.e. "
+             f"without extra settings, env_preset `{PAPER_ENV_PRESET}`; *ours, fle defaults*, where run: FLE "
+             f"and FLE w/o sharing with `fle`'s own defaults (points with {WITH_DEFAULTS}), tested against "
+             "the other algorithms' rows above them (FLE w/o sharing: its own with the defaults); "
+             f"*paper*: {paper['metric']}, mean ± s.e. "
              f"as printed ({paper['source']}; **bold**: the paper's best of the row). FLE vs X: Welch's t-test "
              "of our FLE seeds against X's (t, degrees of freedom, two-sided p). Budgets differ from the "
              "paper's; see the sweep spec.",
              "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     csv_rows = []
+
+    def tests_of(env: str, n: int, fle_arm: str, arm_of_algo: dict[str, str], suffix: str) -> list[str]:
+        """Welch's t of ``fle_arm`` against each other algorithm's arm, as cells; adds the CSV rows."""
+        cells = []
+        for a in others:
+            key_fle, key_a = ((env, n, PAPER_ENV_PRESET), fle_arm), ((env, n, PAPER_ENV_PRESET), arm_of_algo[a])
+            if key_fle in finals and key_a in finals:
+                t, dof, p = welch(finals[key_fle], finals[key_a])
+                cells.append("–" if math.isnan(t) else f"t = {t:.2f}, dof {dof:.1f}, p = {fmt_p(p)}")
+                csv_rows.append({"env": env, "agents": n, "algo": f"fle{suffix} vs {arm_of_algo[a]}",
+                                 "t": t, "dof": dof, "p": p})
+            else:
+                cells.append("not run")
+        return cells
+
     for prow in paper["rows"]:
         env, n = prow["env"], int(prow["agents"])
-        ours_cells, paper_cells, tests = [], [], []
+        ours_cells, paper_cells = [], []
         for a in algos:
             r = ours.get((env, n, a))
             ours_cells.append("not run" if r is None else f"{fmt(r['mean'], r['se'])} (n = {r['seeds']})")
@@ -558,16 +579,20 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
                              "paper ref": f"{prow['ref']}, {paper['algos'][a]}",
                              "ours mean": math.nan if r is None else r["mean"],
                              "ours se": math.nan if r is None else r["se"], "ours n": 0 if r is None else r["seeds"]})
-        for a in others:
-            key_fle, key_a = ((env, n, PAPER_ENV_PRESET), FLE), ((env, n, PAPER_ENV_PRESET), a)
-            if key_fle in finals and key_a in finals:
-                t, dof, p = welch(finals[key_fle], finals[key_a])
-                tests.append("–" if math.isnan(t) else f"t = {t:.2f}, dof {dof:.1f}, p = {fmt_p(p)}")
-                csv_rows.append({"env": env, "agents": n, "algo": f"fle vs {a}", "t": t, "dof": dof, "p": p})
-            else:
-                tests.append("not run")
+        tests = tests_of(env, n, FLE, {a: a for a in others}, "")
         label = "Waterworld" if env == "waterworld" else "Multi-Walker" if env == "multiwalker" else env
         lines.append("| " + " | ".join([label, str(n), "ours", *ours_cells, *tests]) + " |")
+        defaults = {a: f"{a},{WITH_DEFAULTS}" for a in algos if (env, n, f"{a},{WITH_DEFAULTS}") in ours}
+        if FLE in defaults:
+            cells = []
+            for a in algos:
+                r = ours.get((env, n, defaults.get(a, "")))
+                cells.append("–" if r is None else f"{fmt(r['mean'], r['se'])} (n = {r['seeds']})")
+                if r is not None:
+                    csv_rows.append({"env": env, "agents": n, "algo": defaults[a], "ours mean": r["mean"],
+                                     "ours se": r["se"], "ours n": r["seeds"]})
+            tests = tests_of(env, n, defaults[FLE], {a: defaults.get(a, a) for a in others}, f",{WITH_DEFAULTS}")
+            lines.append("| " + " | ".join(["", "", "ours, fle defaults", *cells, *tests]) + " |")
         lines.append("| " + " | ".join(["", "", "paper", *paper_cells, *([""] * len(others))]) + " |")
     return "\n".join(lines) + "\n", csv_rows
 

@@ -61,7 +61,9 @@ def build_parser() -> ArgParser:
     seeds = p.add_mutually_exclusive_group()
     seeds.add_argument("--seeds", metavar="K", type=bounded(int, min=1), help=f"seeds 0..K-1 (default: sweep.seed, else {DEFAULT_SEEDS})")
     seeds.add_argument("--seed-list", metavar="S,S,...", help="these seeds, e.g. 0,1,2")
-    p.add_argument("--algos", metavar="A,A,...", help="algorithms (default: sweep.algo, else every one)")
+    p.add_argument("--algos", metavar="A,A,...",
+                   help="algorithms (default: sweep.algo, else every one); a grid that lists its algorithms "
+                        "runs those of them named here")
     p.add_argument("--out", metavar="SWEEP_DIR", help="sweep folder (default: runs/sweep-<config name>)")
     p.add_argument("--ray-address", metavar="ADDR",
                    help="an existing Ray cluster: 'auto' on a cluster node, or ray://host:port")
@@ -127,15 +129,20 @@ def flat(layer: dict[str, Any]) -> dict[str, Any]:
 
 
 def choose_algos(args, grid: dict[str, list]) -> list[str]:
+    """A grid's algorithms: those it lists (every one if it lists none); ``--algos`` picks among
+    them, so that a spec whose grids list different algorithms runs only the asked-for ones
+    where they are listed (``--algos maddpg`` on Table 1 is its MADDPG runs, not MADDPG added
+    to the grids of FLE's own arms)."""
     listed = grid.pop("algo", None)
-    if args.algos is not None:
-        algos = [a.strip() for a in args.algos.split(",")]
-    else:
+    if args.algos is None:
         algos = listed or algo_names()
+    else:
+        algos = [a.strip() for a in args.algos.split(",")]
     if not all(a in algo_names() for a in algos) or len(set(algos)) != len(algos):
-        raise ConfigError(f"--algos: got {','.join(map(str, algos))!r}, expected distinct names "
+        flag = "--algos" if args.algos is not None else "sweep.algo"
+        raise ConfigError(f"{flag}: got {','.join(map(str, algos))!r}, expected distinct names "
                           f"from {', '.join(algo_names())}")
-    return algos
+    return [a for a in algos if a in listed] if args.algos is not None and listed else algos
 
 
 def choose_seeds(args, grid: dict[str, list]) -> list[int]:
@@ -203,6 +210,8 @@ def plan(args) -> tuple[Path, list[Run], dict[Path, dict]]:
     if args.only and not runs:
         raise ConfigError(f"--only {args.only}: no grid point of '{args.config}' has all of these settings; "
                           f"point names look like '{next(iter(names), 'base')}'")
+    if not runs:
+        raise ConfigError(f"--algos {args.algos}: no grid of '{args.config}' lists any of these algorithms")
     return out, runs, layers
 
 

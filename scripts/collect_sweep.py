@@ -75,7 +75,8 @@ def cpu_model() -> str:
 
 def merge_parts(parts: list[dict]) -> dict:
     """One sweep.json from the parts of one sweep, oldest first: each run's row from the part that
-    last did something to it (a part that skipped a complete run says nothing new about it)."""
+    last did something to it (a part that skipped a complete run says nothing new about it). A
+    committed results/<name>/runs/sweep.json may be a part: a sweep continued from its copied runs."""
     rows: dict[str, dict] = {}
     for part in parts:
         for r in part["runs"]:
@@ -83,7 +84,8 @@ def merge_parts(parts: list[dict]) -> dict:
                 rows[r["path"]] = r
     if len(parts) == 1:
         return parts[0]
-    meta = [{k: v for k, v in part.items() if k != "runs"} for part in parts]
+    # a part may itself be a merged index (an earlier collection's sweep.json): its own parts count
+    meta = [m for part in parts for m in (part.get("parts") or [{k: v for k, v in part.items() if k != "runs"}])]
     return {"command": parts[-1].get("command", []), "started": meta[0].get("started"),
             "wall_s": round(sum(m.get("wall_s") or 0.0 for m in meta), 1),
             "interrupted": parts[-1].get("interrupted", False), "parts": meta, "runs": list(rows.values())}

@@ -222,6 +222,14 @@ MUTANTS = [
       "ys.std(0, ddof=1) / math.sqrt(len(ys))", "ys.std(0) / math.sqrt(len(ys))",
       # a node id: the copy holds no configs/ or results/, which other report tests read
       "tests/test_report.py::test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand"),
+    m("report.defaults_row_against_paper_fle_indep", "Table 1's row with fle's defaults tests FLE against "
+      "FLE w/o sharing as the paper states it", "fle/report.py",
+      "defaults[FLE], {a: defaults.get(a, a) for a in others}", "defaults[FLE], {a: a for a in others}",
+      "tests/test_report.py::test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran"),
+    # -- sweep ---------------------------------------------------------------------------------
+    m("sweep.algos_added_to_every_grid", "--algos adds its algorithms to grids that list others",
+      "fle/sweep.py", "return [a for a in algos if a in listed] if args.algos is not None and listed else algos",
+      "return algos", "tests/test_sweep.py::test_algos_picks_among_the_algorithms_each_grid_lists"),
 ]
 
 # Edits that cannot change what the code computes, so no test can catch them: each with the

@@ -35,20 +35,25 @@ def expand(name: str, tmp_path):
     return [(r, make_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed})) for r in runs]
 
 
-@pytest.mark.parametrize("name,settings,seeds,preset", [
-    ("figure4.yaml", {("waterworld", 5), ("multiwalker", 2)}, 5, "cpu"),
-    ("table1.yaml", TABLE1_SETTINGS, 5, "cpu"),
-    ("figure4_paper.yaml", {("waterworld", 5), ("multiwalker", 2)}, 50, "paper"),
-    ("table1_paper.yaml", TABLE1_SETTINGS, 5, "paper"),
+@pytest.mark.parametrize("name,settings,seeds,preset,with_defaults", [
+    ("figure4.yaml", {("waterworld", 5), ("multiwalker", 2)}, 5, "cpu", True),
+    ("table1.yaml", TABLE1_SETTINGS, 5, "cpu", True),
+    ("figure4_paper.yaml", {("waterworld", 5), ("multiwalker", 2)}, 50, "paper", False),
+    ("table1_paper.yaml", TABLE1_SETTINGS, 5, "paper", False),
 ])
-def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settings, seeds, preset):
+def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settings, seeds, preset, with_defaults):
+    """The four algorithms as the paper states them in every setting and, in the CPU specs, FLE
+    and FLE without a shared latent once more with `fle`'s own defaults (the paper preset names
+    every field, so there the two would be the same runs)."""
     runs = expand(name, tmp_path)
     header = (SPECS / name).read_text().split("\nsweep:")[0]
     stated = re.search(r"= (\d+) runs", header)
-    assert stated and int(stated.group(1)) == len(runs) == len(settings) * len(ALGOS) * seeds
+    arms = len(ALGOS) + 2 * with_defaults
+    assert stated and int(stated.group(1)) == len(runs) == len(settings) * arms * seeds
     assert {(c.env, c.agents) for _, c in runs} == settings
-    assert {(c.env, c.agents, c.algo, c.seed) for _, c in runs} == {
-        (e, n, a, s) for e, n in settings for a in ALGOS for s in range(seeds)}
+    assert {(c.env, c.agents, c.algo, c.seed, c.algo_defaults) for _, c in runs} == {
+        (e, n, a, s, False) for e, n in settings for a in ALGOS for s in range(seeds)} | {
+        (e, n, a, s, True) for e, n in settings for a in ("fle", "fle_indep") for s in range(seeds) if with_defaults}
     assert {c.preset for _, c in runs} == {preset}
     assert {c.env_preset for _, c in runs} == {"paper"}  # the envs as the paper set them
 
@@ -122,6 +127,10 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
     assert m1.tolist() == [1.0, 3.0, 5.0] and s1.tolist() == [0.0, 0.0, 0.0]  # one seed: no band
 
 
+# The committed runs of the CPU specs: the paper's algorithms, then the arms with `fle`'s defaults
+# as far as they have run (results/table1/README.md, results/figure4/README.md)
+TABLE1_COMPLETE, FIGURE4_COMPLETE = 120, 40
+
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml")),
               ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
 
@@ -152,24 +161,28 @@ def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp
     assert make_config({"algo": "fle"}).mi_coef == 1.0  # the candidate does reach a bare `fle`
     after = resolved()
     changed = sorted(k for k in before if before[k] != after[k])
-    assert not changed, changed[:3]
+    # only the arms that ask for the defaults (algo_defaults: true, in their point's folder name) take them
+    assert changed == sorted(k for k in before if before[k]["algo_defaults"]), changed[:3]
+    assert all(after[k]["mi_coef"] == 1.0 for k in changed)
 
 
-@pytest.mark.parametrize("spec,folder,options,complete", [
-    (SPECS / "table1.yaml", "table1", {}, 120),
-    (SPECS / "figure4.yaml", "figure4", {}, 40),
-    (SPECS / "table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18),
-    *((ROOT / "configs" / "latent_study.yaml", "latent", {"only": only}, 90) for only in (
+@pytest.mark.parametrize("spec,folder,options,complete,planned", [
+    (SPECS / "table1.yaml", "table1", {}, TABLE1_COMPLETE, 180),
+    (SPECS / "figure4.yaml", "figure4", {}, FIGURE4_COMPLETE, 60),
+    (SPECS / "table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18, 18),
+    *((ROOT / "configs" / "latent_study.yaml", "latent", {"only": only}, 90, 90) for only in (
         "env=two_cars,agents=2", "env=turnplate,agents=5", "env_preset=didactic", "env=two_cars,agents=8")),
 ], ids=lambda v: getattr(v, "name", None))
-def test_committed_runs_still_belong_to_their_spec(spec, folder, options, complete):
-    """`fle sweep` on the committed run folders finds every run complete and made with the
-    spec's settings as it resolves today (a changed default would make it refuse them)."""
+def test_committed_runs_still_belong_to_their_spec(spec, folder, options, complete, planned):
+    """`fle sweep` on the committed run folders finds the committed runs complete and made with
+    the spec's settings as it resolves today (a changed default would make it refuse them); the
+    runs not committed yet are the ones it would start."""
     args = Namespace(config=str(spec), set=[], seeds=None, seed_list=options.get("seed_list"),
                      algos=options.get("algos"), out=str(ROOT / "results" / folder / "runs"),
                      only=options.get("only"))
     _, runs, _ = plan(args)  # reads the folders, writes nothing
-    assert [r.action for r in runs].count("skip") == len(runs) == complete
+    actions = [r.action for r in runs]
+    assert (actions.count("skip"), actions.count("start"), len(runs)) == (complete, planned - complete, planned)
 
 
 def test_cpu_specs_give_one_budget_per_environment(tmp_path):
@@ -185,7 +198,7 @@ def test_figure4_runs_are_table1_runs(tmp_path):
         return {(r.point, r.algo, r.seed): to_dict(c) for r, c in expand(name, tmp_path / name)}
 
     figure4, table1 = runs("figure4.yaml"), runs("table1.yaml")
-    assert len(figure4) == 40 and set(figure4) <= set(table1)
+    assert len(figure4) == 60 and set(figure4) <= set(table1)
     assert all(figure4[k] == table1[k] for k in figure4)
 
 
@@ -393,6 +406,36 @@ def test_paper_table_sets_ours_beside_table1(sweep, tmp_path):
     assert ("waterworld", "2", "fle vs fle_indep") not in vs  # no FLE w/o sharing runs: no test
 
 
+def test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran(sweep, tmp_path):
+    """A point with algo_defaults=True (Table 1's FLE arms with `fle`'s own defaults) gets its own
+    row under ours: FLE and FLE w/o sharing from those arms, tested against MADDPG's and PS-DDPG's
+    own arms and against FLE w/o sharing with the same defaults; a setting without it gets none."""
+    ww2 = "env=waterworld,agents=2,algo_defaults=True"
+    for seed, final in enumerate([7.0, 8.0, 9.0]):
+        write_run(sweep, ww2, "fle", seed, final, "waterworld", 2, z_spread=0.3)
+    for seed, final in enumerate([2.0, 4.0]):
+        write_run(sweep, ww2, "fle_indep", seed, final, "waterworld", 2, z_spread=0.3)
+        # beside FLE w/o sharing as the paper states it (an algorithm's only point would be no arm of its own)
+        write_run(sweep, "env=waterworld,agents=2", "fle_indep", seed, final - 1, "waterworld", 2, z_spread=0.3)
+    out = tmp_path / "out"
+    report(sweep, out, "--paper-table")
+    text = (out / "table1.md").read_text()
+    row = next(line for line in text.splitlines() if line.startswith("|") and "ours, fle defaults" in line)
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # the paper's columns: PS-DDPG, MADDPG, FLE, FLE w/o sharing, then FLE against each of the others
+    assert cells[3:7] == ["–", "–", "8.00 ± 0.58 (n = 3)", "3.00 ± 1.00 (n = 2)"]
+    # against MADDPG's 4, 5, 6: t = 3 / sqrt(1/3 + 1/3), dof 4; against FLE w/o sharing's
+    # defaults 2, 4: t = 5 / sqrt(1/3 + 2/2) = 4.33, dof (4/3)^2 / ((1/3)^2 / 2 + 1) = 1.68
+    assert cells[8] == "t = 3.67, dof 4.0, p = 0.0213"
+    assert cells[9].startswith("t = 4.33, dof 1.7, p = ")
+    assert text.count("ours, fle defaults") == 2  # the heading's mention and Waterworld N = 2's row
+    with open(out / "table1.csv", newline="") as fh:
+        vs = {(r["env"], r["agents"], r["algo"]): r for r in csv.DictReader(fh)}
+    t = vs["waterworld", "2", f"fle,algo_defaults=True vs fle_indep,algo_defaults=True"]
+    assert float(t["t"]) == pytest.approx(5 / math.sqrt(4 / 3)) and float(t["dof"]) == pytest.approx((4 / 3) ** 2 / (1 / 18 + 1))
+    assert float(vs["waterworld", "2", "fle_indep,algo_defaults=True"]["ours mean"]) == 3.0
+
+
 def test_paper_results_transcribe_table1():
     paper = read_paper_results()
     assert set(paper["algos"]) == ALGOS
@@ -518,6 +561,15 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     assert (out / "runs" / large / "fle" / "s0" / "metrics.csv").is_file()
     modes = json.loads((out / "runs" / small / "fle" / "s0" / "inspect" / "modes.json").read_text())
     assert modes["pairs"] == [{"left_left": 1.0}] and modes["run"] == f"sweep/{small}/fle/s0"
+    # a later part continued from the collected copy: the copy's sweep.json is a part, its parts kept flat
+    third = {"command": command, "started": "t2", "wall_s": 5.0, "interrupted": False,
+             "runs": [row(small, "skip", "complete", 0.0), row(large, "skip", "complete", 0.0)]}
+    (tmp_path / "third.json").write_text(json.dumps(third))
+    assert collect.main([str(root), str(tmp_path / "r3"), "--commit", "aaa", "--commit", "agents=10@bbb", "--index",
+                         str(out / "runs" / "sweep.json"), str(tmp_path / "third.json")]) == 0
+    again = json.loads((tmp_path / "r3" / "runs" / "sweep.json").read_text())
+    assert [p["started"] for p in again["parts"]] == ["t0", "t1", "t2"] and again["wall_s"] == 35.0
+    assert {r["path"]: r["wall_s"] for r in again["runs"]} == {r["path"]: r["wall_s"] for r in merged["runs"]}
     # "agents=1" is not a setting of agents=10: nothing names that point's commit
     capsys.readouterr()
     assert collect.main([str(root), str(tmp_path / "r2"), "--commit", "agents=5@aaa", "--commit", "agents=1@b",

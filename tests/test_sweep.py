@@ -129,6 +129,32 @@ def test_a_bad_sweep_is_one_line_exit_2_before_anything_starts(tmp_path, capsys,
     assert not out.exists()
 
 
+def test_algos_picks_among_the_algorithms_each_grid_lists(tmp_path, capsys):
+    """A spec whose grids list different algorithms (Table 1: the four algorithms, then FLE's own
+    arms with `fle`'s defaults): --algos maddpg runs MADDPG where a grid lists it and nowhere
+    else; a grid that lists none takes --algos whole; --algos that no grid lists is one line, exit 2."""
+    from argparse import Namespace
+
+    from fle.sweep import plan
+
+    grids = [{"agents": [2], "algo": ["fle", "maddpg"]}, {"agents": [2], "algo": ["fle"], "mi_coef": [1.0]},
+             {"agents": [3]}]
+    config = write_yaml(tmp_path / "two.yaml", {**TINY, "sweep": grids})
+
+    def runs(algos):
+        args = Namespace(config=str(config), set=[], seeds=1, seed_list=None, algos=algos,
+                         out=str(tmp_path / "out"), only=None)
+        return sorted((r.point, r.algo) for r in plan(args)[1])
+
+    assert runs("maddpg") == [("agents=2", "maddpg"), ("agents=3", "maddpg")]
+    assert runs("fle") == [("agents=2", "fle"), ("agents=2,mi_coef=1.0", "fle"), ("agents=3", "fle")]
+    assert len(runs(None)) == 3 + len(__import__("fle.algos", fromlist=["ALGOS"]).ALGOS)
+    only_listed = write_yaml(tmp_path / "listed.yaml", {**TINY, "sweep": grids[:2]})
+    out = tmp_path / "refused"
+    assert main(["sweep", str(only_listed), "--algos", "ps_ddpg", "--out", str(out)]) == 2
+    assert "--algos ps_ddpg" in one_line_error(capsys) and not out.exists()
+
+
 def test_a_folder_holding_another_experiment_is_refused(swept, tmp_path, capsys):
     _, out = swept
     config = write_yaml(tmp_path / "other.yaml", {**TINY, "batch_size": 8})

@@ -1,14 +1,15 @@
 # Figure 4 of the paper at a CPU budget: learning curves on Waterworld with 5 agents and on
 # Multi-Walker with 2 (both with their `paper` env preset, this project's default), the four
-# algorithms, 5 seeds: 2 settings x 4 algorithms x 5 seeds = 40 runs.
+# algorithms, 5 seeds, and FLE and FLE without a shared latent once more with `fle`'s own
+# defaults (the latent study's choice, docs/latent.md): 2 settings x (4 + 2) arms x 5 seeds = 60 runs.
 #
 #   fle sweep configs/sweeps/figure4.yaml --out runs/figure4 --workers 2
 #   fle report runs/figure4 --out results/figure4 --baseline maddpg
 #
-# These 40 runs are exactly Table 1's runs of the same two settings (configs/sweeps/table1.yaml:
+# These 60 runs are exactly Table 1's runs of the same two settings (configs/sweeps/table1.yaml:
 # the same settings, budget and schedule, so the same resolved configs), and a test keeps them
 # so. After Table 1's sweep, copy its two settings' point folders into runs/figure4 and the
-# command above finds the 40 runs complete and only checks and records them; run on its own it
+# command above finds the 60 runs complete and only checks and records them; run on its own it
 # trains them (about a third of Table 1's time). A longer curve extends the same runs:
 # `--set steps=100000` resumes each finished run from its checkpoint up to the new budget.
 #
@@ -23,12 +24,12 @@
 #                 plots the average reward during training, over 50 runs)
 #   wall time     ~35 min on 2 workers alone (estimated as in table1.yaml: Waterworld N = 5 at
 #                 440 env steps per CPU-second, Multi-Walker N = 2 at 570, plus ~5 CPU-s per run
-#                 and ~3 s per evaluation); measured: these 40 runs ran inside Table 1's sweep
+#                 and ~3 s per evaluation); measured: the first 40 runs ran inside Table 1's sweep
 #                 (results/figure4 copies them), 3,137 s of run time together, 26 min on 2 workers
 #   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
 
 # FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
+# chooses them: docs/latent.md); the arms with those defaults set algo_defaults: [true].
 algo_defaults: false
 steps: 30000
 eval_every: 5000
@@ -39,3 +40,6 @@ checkpoint_every: 10000
 sweep:
   - {env: [waterworld], agents: [5], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [multiwalker], agents: [2], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
+  # FLE and FLE without a shared latent with `fle`'s own defaults, beside the paper's FLE above
+  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}

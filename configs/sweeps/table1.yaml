@@ -1,6 +1,8 @@
 # Table 1 of the paper ("Scalability Test") at a CPU budget: Waterworld with N = 2, 5 and 10
 # agents and Multi-Walker with N = 2, 3 and 4 (both with their `paper` env preset, this
-# project's default), the four algorithms, 5 seeds: 6 settings x 4 algorithms x 5 seeds = 120 runs.
+# project's default), the four algorithms, 5 seeds, and FLE and FLE without a shared latent once
+# more with `fle`'s own defaults (the latent study's choice, docs/latent.md):
+# 6 settings x (4 + 2) arms x 5 seeds = 180 runs.
 #
 #   fle sweep configs/sweeps/table1.yaml --out runs/table1 --workers 2
 #   fle report runs/table1 --out results/table1 --baseline maddpg --paper-table
@@ -14,7 +16,8 @@
 #   updates       ~1,800 per run (4 every 8 iterations of the 8 env copies, after 1,000 steps)
 #   evaluation    every 5,000 steps, 10 episodes (the final one is the table's; the ones before
 #                 it are the pilot's and Figure 4's points)
-#   wall time     measured: 105 min on 2 workers on 2026-12-14 (the pilot's 18 MADDPG runs in
+#   wall time     measured for the first 120 runs (the paper's algorithms as its text states
+#                 them): 105 min on 2 workers on 2026-12-14 (the pilot's 18 MADDPG runs in
 #                 15 min, then the other 102 in 90 min, beside other work;
 #                 results/table1/provenance.json and runs/sweep.json); ~97 min estimated before
 #   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
@@ -33,7 +36,9 @@
 # the dearest, so an interrupted sweep (the same command continues it) has whole settings done.
 
 # FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
+# chooses them: docs/latent.md); the arms with those defaults set algo_defaults: [true] (the last
+# six grid lines; Figure 4's two settings first). Those arms cost more per update than FLE as the
+# paper states it: agents are updated in turn (docs/performance.md).
 algo_defaults: false
 steps: 30000
 eval_every: 5000
@@ -48,3 +53,10 @@ sweep:
   - {env: [multiwalker], agents: [4], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [waterworld], agents: [5], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [waterworld], agents: [10], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
+  # FLE and FLE without a shared latent with `fle`'s own defaults, beside the paper's FLE above
+  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [waterworld], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [3], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [4], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  - {env: [waterworld], agents: [10], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}

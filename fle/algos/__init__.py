@@ -50,10 +50,11 @@ def defaults_of(name: str) -> dict[str, Any]:
     return dict(spec.defaults) if spec else {}
 
 
-# FLE's own defaults, the latent study's choice (docs/latent.md; empty: FLE as the paper states it
-# until the study is complete). fle_indep takes the same, so that the Sec. 4.4 ablation differs
-# from fle in the shared latent alone.
-FLE_DEFAULTS: dict[str, Any] = {}
+# FLE's own defaults, the latent study's choice (docs/latent.md, "The `fle` defaults": the rule
+# fixed before the study, applied to its five settings, picks the latent-usage term alone; our
+# extension, not the paper's: `--set algo_defaults=false` or the `paper` preset leave it out).
+# fle_indep takes the same, so that the Sec. 4.4 ablation differs from fle in the shared latent alone.
+FLE_DEFAULTS: dict[str, Any] = {"mi_coef": 1.0}
 
 for _spec in (
     AlgoSpec("fle", FLE, "FLE-MADDPG: feudal commander, one shared latent z_g, no action noise (Sec. 3)",

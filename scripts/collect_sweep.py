@@ -3,8 +3,8 @@ resolved config.yaml and, where `fle inspect heatmap` or `fle inspect modes` mad
 inspect/heatmap.json (without its per-sample arrays) and inspect/modes.json (no checkpoints,
 replay data or TensorBoard files), with the points' point.yaml and the sweep's sweep.json,
 under RESULTS_DIR/runs (so that `fle report RESULTS_DIR/runs` reads them as it read the
-sweep), and RESULTS_DIR/provenance.json (commit, machine, releases, wall time). Absolute
-paths become paths relative to the sweep folder's parent, so that nothing names the machine it
+sweep), and RESULTS_DIR/provenance.json (commit, machine, releases, wall time; the machine is
+the one collecting unless --cpu names the runs' own). Absolute paths become paths relative to the sweep folder's parent, so that nothing names the machine it
 ran on.
 
     python scripts/collect_sweep.py runs/table1 results/table1 --commit 433be83
@@ -98,7 +98,7 @@ def commit_of(point: str, commits: list[str]) -> str | None:
     return found[-1] if found else None
 
 
-def provenance(sweep: dict, commit: str | dict[str, list[str]], runs: list[str]) -> dict:
+def provenance(sweep: dict, commit: str | dict[str, list[str]], runs: list[str], cpu: str | None = None) -> dict:
     machine = machine_info()  # the benchmarks' description, without its date (the sweep's own is kept)
     versions = {}
     for pkg in ("torch", "numpy", "ray", "pettingzoo", "gymnasium"):
@@ -108,7 +108,7 @@ def provenance(sweep: dict, commit: str | dict[str, list[str]], runs: list[str])
             versions[pkg] = None
     which = {"commit": commit} if isinstance(commit, str) else {"commits": commit}
     return {**which, "started": sweep.get("started"), "sweep_wall_s": sweep.get("wall_s"),
-            "runs": len(runs), "machine": {"cpu": cpu_model(), "gpu": None, **{k: machine[k] for k in (
+            "runs": len(runs), "machine": {"cpu": cpu or cpu_model(), "gpu": None, **{k: machine[k] for k in (
                 "cpu_count", "platform", "python")}},
             "versions": versions, "torch_threads_per_run": 1}
 
@@ -123,6 +123,8 @@ def main(argv: list[str]) -> int:
     p.add_argument("--index", nargs="+", type=Path,
                    help="the sweep.json of each part of the sweep, oldest first (default: SWEEP/sweep.json)")
     p.add_argument("--points", nargs="*", help="only these point folders (default: all)")
+    p.add_argument("--cpu", help="the CPU the runs ran on, where that is not this machine's (parts run on "
+                                 "several machines: say which ran which)")
     args = p.parse_args(argv)
     indexes = args.index or [args.sweep / "sweep.json"]
     missing = [str(i) for i in indexes if not i.is_file()]
@@ -179,7 +181,7 @@ def main(argv: list[str]) -> int:
     (args.out / "runs" / "sweep.json").write_text(json.dumps(sweep, indent=1) + "\n")
     (args.out / "provenance.json").write_text(
         json.dumps(provenance(sweep, next(iter(by_commit)) if len(by_commit) == 1 else by_commit,
-                              [r["path"] for r in rows]), indent=1) + "\n")
+                              [r["path"] for r in rows], args.cpu), indent=1) + "\n")
     print(f"{len(rows)} runs from {args.sweep} -> {args.out}")
     return 0
 

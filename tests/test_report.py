@@ -129,7 +129,7 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
 
 # The committed runs of the CPU specs: the paper's algorithms, then the arms with `fle`'s defaults
 # as far as they have run (results/table1/README.md, results/figure4/README.md)
-TABLE1_COMPLETE, FIGURE4_COMPLETE = 120, 40
+TABLE1_COMPLETE, FIGURE4_COMPLETE = 120, 60
 
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml")),
               ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
@@ -569,6 +569,8 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
                          str(out / "runs" / "sweep.json"), str(tmp_path / "third.json")]) == 0
     again = json.loads((tmp_path / "r3" / "runs" / "sweep.json").read_text())
     assert [p["started"] for p in again["parts"]] == ["t0", "t1", "t2"] and again["wall_s"] == 35.0
+    assert collect.main([str(root), str(tmp_path / "r4"), "--commit", "aaa", "--cpu", "CPU A (t0-t1), CPU B (t2)"]) == 0
+    assert json.loads((tmp_path / "r4" / "provenance.json").read_text())["machine"]["cpu"] == "CPU A (t0-t1), CPU B (t2)"
     assert {r["path"]: r["wall_s"] for r in again["runs"]} == {r["path"]: r["wall_s"] for r in merged["runs"]}
     # "agents=1" is not a setting of agents=10: nothing names that point's commit
     capsys.readouterr()

@@ -58,6 +58,15 @@ def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settin
     assert {c.env_preset for _, c in runs} == {"paper"}  # the envs as the paper set them
 
 
+def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_states(tmp_path):
+    runs = expand("pilot_long.yaml", tmp_path)
+    header = (SPECS / "pilot_long.yaml").read_text().split("\nsweep:")[0]
+    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 6
+    assert {(c.env, c.agents, c.steps) for _, c in runs} == {("waterworld", 2, 1_000_000), ("multiwalker", 2, 300_000)}
+    assert {(c.algo, c.preset, c.env_preset, c.eval_every) for _, c in runs} == {("maddpg", "cpu", "paper", 25_000)}
+    assert sorted(c.seed for _, c in runs) == [0, 0, 1, 1, 2, 2]
+
+
 def test_latent_study_expands_to_450_runs_and_runs_in_parts_by_setting(tmp_path):
     """configs/latent_study.yaml: 18 arms x 5 settings x 5 seeds; `--only` picks one setting's
     90 runs by its folder-name settings (agents=1 is not agents=10, and a setting must be one of
@@ -129,9 +138,10 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
 
 # The committed runs of the CPU specs: the paper's algorithms, then the arms with `fle`'s defaults
 # as far as they have run (results/table1/README.md, results/figure4/README.md)
-TABLE1_COMPLETE, FIGURE4_COMPLETE = 120, 60
+TABLE1_COMPLETE, FIGURE4_COMPLETE = 180, 60
 
-EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml")),
+EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml",
+                                     "pilot_long.yaml")),
               ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
 
 

@@ -1,3 +1,4 @@
+algo_defaults: false
 steps: 30000
 eval_every: 5000
 eval_episodes: 10

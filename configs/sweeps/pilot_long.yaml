@@ -13,8 +13,8 @@
 #
 #   env steps     Waterworld N = 2: 1,000,000 (1,000 episodes); Multi-Walker N = 2: 300,000
 #   updates       one per 16 env steps after 1,000: ~62,000 and ~19,000
-#   wall time     measured in docs/experiments.md; estimated ~10 min per Waterworld run and
-#                 ~10 min per Multi-Walker run on one core of the 2-core development machine
+#   wall time     measured: 1,799 s on 2 workers, 483-919 s per Waterworld run, 275-819 s per
+#                 Multi-Walker run (docs/experiments.md); estimated ~10 min each beforehand
 #   machine       a 2-core x86_64 VM, one torch thread per run
 algo_defaults: false
 eval_every: 25000

@@ -553,7 +553,7 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
              "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     csv_rows = []
 
-    def tests_of(env: str, n: int, fle_arm: str, arm_of_algo: dict[str, str], suffix: str) -> list[str]:
+    def tests_of(env: str, n: int, fle_arm: str, arm_of_algo: dict[str, str]) -> list[str]:
         """Welch's t of ``fle_arm`` against each other algorithm's arm, as cells; adds the CSV rows."""
         cells = []
         for a in others:
@@ -561,7 +561,7 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
             if key_fle in finals and key_a in finals:
                 t, dof, p = welch(finals[key_fle], finals[key_a])
                 cells.append("–" if math.isnan(t) else f"t = {t:.2f}, dof {dof:.1f}, p = {fmt_p(p)}")
-                csv_rows.append({"env": env, "agents": n, "algo": f"fle{suffix} vs {arm_of_algo[a]}",
+                csv_rows.append({"env": env, "agents": n, "algo": f"{fle_arm} vs {arm_of_algo[a]}",
                                  "t": t, "dof": dof, "p": p})
             else:
                 cells.append("not run")
@@ -579,7 +579,7 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
                              "paper ref": f"{prow['ref']}, {paper['algos'][a]}",
                              "ours mean": math.nan if r is None else r["mean"],
                              "ours se": math.nan if r is None else r["se"], "ours n": 0 if r is None else r["seeds"]})
-        tests = tests_of(env, n, FLE, {a: a for a in others}, "")
+        tests = tests_of(env, n, FLE, {a: a for a in others})
         label = "Waterworld" if env == "waterworld" else "Multi-Walker" if env == "multiwalker" else env
         lines.append("| " + " | ".join([label, str(n), "ours", *ours_cells, *tests]) + " |")
         defaults = {a: f"{a},{WITH_DEFAULTS}" for a in algos if (env, n, f"{a},{WITH_DEFAULTS}") in ours}
@@ -591,7 +591,7 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
                 if r is not None:
                     csv_rows.append({"env": env, "agents": n, "algo": defaults[a], "ours mean": r["mean"],
                                      "ours se": r["se"], "ours n": r["seeds"]})
-            tests = tests_of(env, n, defaults[FLE], {a: defaults.get(a, a) for a in others}, f",{WITH_DEFAULTS}")
+            tests = tests_of(env, n, defaults[FLE], {a: defaults.get(a, a) for a in others})
             lines.append("| " + " | ".join(["", "", "ours, fle defaults", *cells, *tests]) + " |")
         lines.append("| " + " | ".join(["", "", "paper", *paper_cells, *([""] * len(others))]) + " |")
     return "\n".join(lines) + "\n", csv_rows

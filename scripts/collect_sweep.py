@@ -4,8 +4,8 @@ inspect/heatmap.json (without its per-sample arrays) and inspect/modes.json (no 
 replay data or TensorBoard files), with the points' point.yaml and the sweep's sweep.json,
 under RESULTS_DIR/runs (so that `fle report RESULTS_DIR/runs` reads them as it read the
 sweep), and RESULTS_DIR/provenance.json (commit, machine, releases, wall time; the machine is
-the one collecting unless --cpu names the runs' own). Absolute paths become paths relative to the sweep folder's parent, so that nothing names the machine it
-ran on.
+the one collecting unless --cpu names the runs' own). Absolute paths become paths relative to
+the sweep folder's parent, so that nothing names the machine it ran on.
 
     python scripts/collect_sweep.py runs/table1 results/table1 --commit 433be83
     python scripts/collect_sweep.py runs/table1 results/figure4 --commit 433be83 \\

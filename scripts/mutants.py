@@ -224,7 +224,7 @@ MUTANTS = [
       "tests/test_report.py::test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand"),
     m("report.defaults_row_against_paper_fle_indep", "Table 1's row with fle's defaults tests FLE against "
       "FLE w/o sharing as the paper states it", "fle/report.py",
-      "defaults[FLE], {a: defaults.get(a, a) for a in others}", "defaults[FLE], {a: a for a in others}",
+      "defaults[FLE], {a: defaults.get(a, a) for a in others})", "defaults[FLE], {a: a for a in others})",
       "tests/test_report.py::test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran"),
     # -- sweep ---------------------------------------------------------------------------------
     m("sweep.algos_added_to_every_grid", "--algos adds its algorithms to grids that list others",

@@ -53,11 +53,13 @@ def learner_for(algo: str, n_agents: int, sizes: dict, activation: str = "relu")
     return ALGOS[algo].cls(cfg, n_agents, OBS_DIM, ACT_DIM, torch.device("cpu"))
 
 
-def random_batch(n_agents: int, batch: int) -> Batch:
+def random_batch(n_agents: int, batch: int, obs_dim: int = OBS_DIM, act_dim: int = ACT_DIM,
+                 device: torch.device | None = None) -> Batch:
     g = torch.Generator().manual_seed(0)
-    return Batch(torch.randn(batch, n_agents, OBS_DIM, generator=g), torch.rand(batch, n_agents, ACT_DIM, generator=g) * 2 - 1,
-                 torch.randn(batch, n_agents, generator=g), torch.randn(batch, n_agents, OBS_DIM, generator=g),
-                 torch.zeros(batch))
+    b = Batch(torch.randn(batch, n_agents, obs_dim, generator=g), torch.rand(batch, n_agents, act_dim, generator=g) * 2 - 1,
+              torch.randn(batch, n_agents, generator=g), torch.randn(batch, n_agents, obs_dim, generator=g),
+              torch.zeros(batch))
+    return b if device is None else Batch(*(t.to(device) for t in b))
 
 
 def interleaved_rates(work: dict, seconds: float, slices: int = 10) -> dict:
@@ -320,6 +322,15 @@ def paper_config(env_name: str, algo: str):
                         **({"agent_updates": "joint"} if algo == "ps_ddpg" else {})})
 
 
+def synced(step, device: torch.device):
+    """``step``, then a wait for the device: a CUDA update is timed when it has finished."""
+    def run():
+        step()
+        if device.type == "cuda":
+            torch.cuda.synchronize(device)
+    return run
+
+
 def paper_preset_rates(seconds: float, device: torch.device) -> dict:
     out = {}
     for env_name in PAPER_BUDGET_STEPS:
@@ -331,26 +342,14 @@ def paper_preset_rates(seconds: float, device: torch.device) -> dict:
             env.close()
             torch.manual_seed(0)
             learner = ALGOS[algo].cls(cfg, 2, obs_dim, act_dim, device)
-            g = torch.Generator().manual_seed(0)
-            rows = learner.batch_rows
-            b = Batch(*(t.to(device) for t in (
-                torch.randn(rows, 2, obs_dim, generator=g), torch.rand(rows, 2, act_dim, generator=g) * 2 - 1,
-                torch.randn(rows, 2, generator=g), torch.randn(rows, 2, obs_dim, generator=g), torch.zeros(rows))))
+            b = random_batch(2, learner.batch_rows, obs_dim, act_dim, device)
             moments = (torch.zeros(2, device=device), torch.ones(2, device=device))  # reward_norm_mode buffer
             work[algo] = ((lambda l=learner, b=b: l.update(b, moments)), 1)
             runs[algo] = (cfg.steps - cfg.learning_starts) * cfg.updates_per_round / cfg.update_every
         reference = learner_for("maddpg", 2, PAPER_SIZES)  # item 3's update, on the CPU
         rb = random_batch(2, PAPER_SIZES["batch_size"])
         work["item3_joint_maddpg_cpu"] = (lambda: reference.update(rb), 1)
-
-        def synced(step):  # a CUDA update is timed when it has finished
-            def run():
-                step()
-                if device.type == "cuda":
-                    torch.cuda.synchronize(device)
-            return run
-
-        rates = interleaved_rates({k: (synced(f), u) for k, (f, u) in work.items()}, len(work) * seconds)
+        rates = interleaved_rates({k: (synced(f, device), u) for k, (f, u) in work.items()}, len(work) * seconds)
         ref = rates["item3_joint_maddpg_cpu"]["best"]
         out[env_name] = {}
         for algo in ALGOS:

@@ -244,6 +244,8 @@ def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agen
     for k, v in sets:
         if k in ("steps", "buffer_size", "eval_episodes", "n_envs", "env_settings"):
             continue  # keep every valid run tiny
+        if k == "out":
+            continue  # the run goes to the test's --out: `--set out=paper` wrote a run into the working directory
         argv += ["--set", f"{k}={v}"]
     capsys.readouterr()
     rc = main(argv)

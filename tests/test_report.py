@@ -67,6 +67,35 @@ def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_sta
     assert sorted(c.seed for _, c in runs) == [0, 0, 1, 1, 2, 2]
 
 
+def test_the_2m_pilot_is_maddpg_to_the_ceiling_where_no_onset_is_committed_and_runs_by_setting(tmp_path):
+    runs = expand("pilot_2m.yaml", tmp_path)
+    header = (SPECS / "pilot_2m.yaml").read_text().split("\nsweep:")[0]
+    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 15
+    assert {(c.env, c.agents) for _, c in runs} == TABLE1_SETTINGS - {("waterworld", 2)}
+    assert {(c.algo, c.steps, c.preset, c.eval_every) for _, c in runs} == {("maddpg", 2_000_000, "cpu", 25_000)}
+    for env, n in TABLE1_SETTINGS - {("waterworld", 2)}:  # each part of the header's commands
+        args = Namespace(config=str(SPECS / "pilot_2m.yaml"), set=[], seeds=None, seed_list=None, algos=None,
+                         out=str(tmp_path / "part"), only=f"env={env},agents={n}")
+        assert sorted(r.seed for r in plan(args)[1]) == [0, 1, 2]
+
+
+def test_table1_at_the_pilot_budget_runs_each_setting_at_its_committed_onset(tmp_path):
+    """configs/sweeps/table1_onset.yaml: the six arms of table1.yaml, 5 seeds, only in the settings
+    where the committed pilot found MADDPG's onset, each at that onset (the first step with p < 0.05
+    in onset.csv), and with the pilot's evaluation, so that its MADDPG runs are the pilot's."""
+    runs = expand("table1_onset.yaml", tmp_path)
+    header = (SPECS / "table1_onset.yaml").read_text().split("\nsweep:")[0]
+    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 30
+    with open(ROOT / "results" / "pilot" / "long" / "waterworld_2m" / "onset.csv", newline="") as f:
+        first = next(r for r in csv.DictReader(f) if r["above_first"] == "True")
+    assert {(c.env, c.agents, c.steps) for _, c in runs} == {(first["env"], int(first["agents"]), int(float(first["env_steps"])))}
+    assert {(c.algo, c.seed, c.algo_defaults) for _, c in runs} == {
+        (a, s, False) for a in ALGOS for s in range(5)} | {(a, s, True) for a in ("fle", "fle_indep") for s in range(5)}
+    pilot = {(c.preset, c.env_preset, c.eval_every, c.eval_episodes) for _, c in expand("pilot_long.yaml", tmp_path / "p")}
+    assert {(c.preset, c.env_preset, c.eval_every, c.eval_episodes) for _, c in runs} == pilot == {("cpu", "paper", 25_000, 10)}
+    assert all(c.mi_coef == (1.0 if c.algo_defaults else 0.0) for _, c in runs if c.algo.startswith("fle"))
+
+
 def test_latent_study_expands_to_450_runs_and_runs_in_parts_by_setting(tmp_path):
     """configs/latent_study.yaml: 18 arms x 5 settings x 5 seeds; `--only` picks one setting's
     90 runs by its folder-name settings (agents=1 is not agents=10, and a setting must be one of
@@ -141,7 +170,7 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
 TABLE1_COMPLETE, FIGURE4_COMPLETE = 180, 60
 
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml",
-                                     "pilot_long.yaml")),
+                                     "pilot_long.yaml", "table1_onset.yaml", "pilot_2m.yaml")),
               ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
 
 

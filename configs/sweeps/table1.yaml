@@ -37,8 +37,9 @@
 
 # FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
 # chooses them: docs/latent.md); the arms with those defaults set algo_defaults: [true] (the last
-# six grid lines; Figure 4's two settings first). Those arms cost more per update than FLE as the
-# paper states it: agents are updated in turn (docs/performance.md).
+# six grid lines; Figure 4's two settings first). Those defaults are the latent-usage term alone
+# (mi_coef = 1: results/latent/defaults.md); agents are updated jointly, as in FLE as the paper
+# states it.
 algo_defaults: false
 steps: 30000
 eval_every: 5000

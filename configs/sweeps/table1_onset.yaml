@@ -24,7 +24,8 @@
 #   wall time     estimated from the pilot's MADDPG runs (1,000,000 steps in 483-919 s, two at a
 #                 time on 2 cores; the four algorithms cost about the same at N = 2 in
 #                 table1.yaml's runs): ~6-12 min a run, so ~2 h 30 min for the 30 on 2 workers;
-#                 the measured time is in results/table1_onset/provenance.json
+#                 measured: 7,567 s (2 h 6 min) in the two parts, runs of 289-623 s (PS-DDPG the
+#                 cheapest, FLE with the defaults the dearest; results/table1_onset/)
 #   machine       a 2-core x86_64 VM, one torch thread per run
 algo_defaults: false
 eval_every: 25000

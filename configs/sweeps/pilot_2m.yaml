@@ -19,13 +19,15 @@
 # learned within 2,000,000 steps, not tuned until it learns.
 #
 #   env steps     2,000,000 per run; updates ~125,000 (one per 16 env steps after 1,000)
-#   wall time     estimated, not yet measured: per run, from the rates of table1.yaml's header
-#                 (env steps per CPU-second at 30,000 steps, evaluations included) times 1.5, the
-#                 ratio measured on Waterworld N = 2 between those and the long runs' rates:
-#                 Multi-Walker N = 2 ~40 min, N = 3 ~50 min, N = 4 ~55 min; Waterworld N = 5
-#                 ~50 min, N = 10 ~2 h 10 min. Each part is 3 runs on 2 workers: two at once,
-#                 then the third, so ~1 h 20 min to ~1 h 50 min a part, and ~4 h 20 min for
-#                 Waterworld N = 10 (run it as two sessions: the second continues the first)
+#   wall time     measured on the first 50,000 steps of seed 0 of each setting (2 at a time on
+#                 2 cores, evaluations included; 2026-12-15, Intel Xeon VM): Multi-Walker N = 2
+#                 38 s, N = 3 50 s, N = 4 69 s; Waterworld N = 5 39 s, N = 10 109 s. At those
+#                 rates a 2M-step run takes 25, 33, 46, 26 and 73 min, and a part (3 runs on 2
+#                 workers: two at once, then the third) about twice that: ~50 min to ~1 h 30 min,
+#                 ~2 h 25 min for Waterworld N = 10. Multi-Walker's episodes, and so its
+#                 evaluations, grow longer as walkers stop falling: the long pilot's 300,000-step
+#                 Multi-Walker N = 2 runs took 275-819 s, 1.2-3.6x as long per step, so budget up to
+#                 that much more for Multi-Walker
 #   machine       a 2-core x86_64 VM, one torch thread per run
 algo_defaults: false
 eval_every: 25000

@@ -249,6 +249,14 @@ def final_value(run: Run, name: str, source: str) -> float:
     return logged[-1] if logged else math.nan
 
 
+def mean_between(run: Run, name: str, lo: float, hi: float) -> float:
+    """The mean of ``name`` over the rows logged from ``lo`` to ``hi`` env steps (both included):
+    a phase of training, e.g. the exploration before a baseline starts to learn."""
+    x, y = curve(run, "env_steps", name)
+    y = y[(x >= lo) & (x <= hi)]
+    return float(y.mean()) if len(y) else math.nan
+
+
 def at_last_eval(run: Run, name: str, metric: str) -> float:
     """``name`` in the row of the last evaluation (the last row that logged ``metric``):
     ``explore/action_std`` is logged in every row, and the one beside the final return is wanted."""
@@ -296,6 +304,19 @@ def within_run_split(shares: dict[str, float], failure_modes: set[str]) -> float
     ok = [v for k, v in shares.items() if k not in failure_modes and not math.isnan(v)]
     total = sum(ok)
     return min(ok) / total if len(ok) >= 2 and total > 0 else math.nan
+
+
+def spearman(x, y) -> tuple[float, float]:
+    """Spearman's rho and its two-sided p over the pairs where both are finite; NaN below 3 pairs
+    or without spread."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    keep = ~np.isnan(x) & ~np.isnan(y)
+    if keep.sum() < 3 or np.ptp(x[keep]) == 0 or np.ptp(y[keep]) == 0:
+        return math.nan, math.nan
+    from scipy import stats
+
+    res = stats.spearmanr(x[keep], y[keep])
+    return float(res.statistic), float(res.pvalue)
 
 
 @dataclass

@@ -20,37 +20,16 @@ import csv
 import math
 from pathlib import Path
 
-import numpy as np
-
-from fle.report import (curve, final_value, find_runs, finite, fmt, fmt_num, fmt_p, group_runs, mean_se,
-                        welch)
+from fle.report import (curve, final_value, find_runs, finite, fmt, fmt_num, fmt_p, group_runs, mean_between,
+                        mean_se, spearman, welch)
 
 METRIC = "eval/return_mean"
 PREDICTORS = ("early explore/action_std", "first-eval fle/z_spread", "first-eval fle/saturation")
 
 
-def early_mean(run, name: str, until: int) -> float:
-    x, y = curve(run, "env_steps", name)
-    y = y[x <= until]
-    return float(y.mean()) if len(y) else math.nan
-
-
 def at_first_eval(run, name: str) -> float:
     _, y = curve(run, METRIC, name)
     return float(y[0]) if len(y) else math.nan
-
-
-def spearman(x, y) -> tuple[float, float]:
-    """Spearman's rho and its two-sided p over the pairs where both are finite; NaN below 3 pairs
-    or without spread."""
-    x, y = np.asarray(x, float), np.asarray(y, float)
-    keep = ~np.isnan(x) & ~np.isnan(y)
-    if keep.sum() < 3 or np.ptp(x[keep]) == 0 or np.ptp(y[keep]) == 0:
-        return math.nan, math.nan
-    from scipy import stats
-
-    res = stats.spearmanr(x[keep], y[keep])
-    return float(res.statistic), float(res.pvalue)
 
 
 def run_rows(groups, args) -> list[dict]:
@@ -61,7 +40,7 @@ def run_rows(groups, args) -> list[dict]:
             stat = final_value(r, args.learned_stat, "metrics")
             rows.append({"arm": g.arm, "algo": g.algo, "seed": r.config.get("seed"), METRIC: final,
                          args.learned_stat: stat, "learned": bool(stat >= args.learned_at),
-                         PREDICTORS[0]: early_mean(r, "explore/action_std", args.early),
+                         PREDICTORS[0]: mean_between(r, "explore/action_std", -math.inf, args.early),
                          PREDICTORS[1]: at_first_eval(r, "fle/z_spread"),
                          PREDICTORS[2]: at_first_eval(r, "fle/saturation")})
     return rows

@@ -27,12 +27,20 @@ TABLE1_SETTINGS = {("waterworld", 2), ("waterworld", 5), ("waterworld", 10),
 
 
 # -- the sweep specs ----------------------------------------------------------------------------
-def expand(name: str, tmp_path):
-    """Every run of a spec, with its resolved config (as the sweep resolves it: algorithms' defaults included)."""
+def expand(name: str, tmp_path, only: str | None = None):
+    """Every run of a spec (or of its part ``--only``), with its resolved config (as the sweep
+    resolves it: algorithms' defaults included)."""
     args = Namespace(config=str(SPECS / name), set=[], seeds=None, seed_list=None, algos=None,
-                     out=str(tmp_path / name), only=None)
+                     out=str(tmp_path / name), only=only)
     _, runs, layers = plan(args)
     return [(r, make_config(layers[r.point_config], {"algo": r.algo, "seed": r.seed})) for r in runs]
+
+
+def stated_runs(name: str) -> int:
+    """The run count a spec's header states ("... = N runs"); 0 where it states none."""
+    header = (SPECS / name).read_text().split("\nsweep:")[0]
+    stated = re.search(r"= (\d+) runs", header)
+    return int(stated.group(1)) if stated else 0
 
 
 @pytest.mark.parametrize("name,settings,seeds,preset,with_defaults", [
@@ -46,10 +54,8 @@ def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settin
     and FLE without a shared latent once more with `fle`'s own defaults (the paper preset names
     every field, so there the two would be the same runs)."""
     runs = expand(name, tmp_path)
-    header = (SPECS / name).read_text().split("\nsweep:")[0]
-    stated = re.search(r"= (\d+) runs", header)
     arms = len(ALGOS) + 2 * with_defaults
-    assert stated and int(stated.group(1)) == len(runs) == len(settings) * arms * seeds
+    assert stated_runs(name) == len(runs) == len(settings) * arms * seeds
     assert {(c.env, c.agents) for _, c in runs} == settings
     assert {(c.env, c.agents, c.algo, c.seed, c.algo_defaults) for _, c in runs} == {
         (e, n, a, s, False) for e, n in settings for a in ALGOS for s in range(seeds)} | {
@@ -60,8 +66,7 @@ def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settin
 
 def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_states(tmp_path):
     runs = expand("pilot_long.yaml", tmp_path)
-    header = (SPECS / "pilot_long.yaml").read_text().split("\nsweep:")[0]
-    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 6
+    assert stated_runs("pilot_long.yaml") == len(runs) == 6
     assert {(c.env, c.agents, c.steps) for _, c in runs} == {("waterworld", 2, 1_000_000), ("multiwalker", 2, 300_000)}
     assert {(c.algo, c.preset, c.env_preset, c.eval_every) for _, c in runs} == {("maddpg", "cpu", "paper", 25_000)}
     assert sorted(c.seed for _, c in runs) == [0, 0, 1, 1, 2, 2]
@@ -69,14 +74,12 @@ def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_sta
 
 def test_the_2m_pilot_is_maddpg_to_the_ceiling_where_no_onset_is_committed_and_runs_by_setting(tmp_path):
     runs = expand("pilot_2m.yaml", tmp_path)
-    header = (SPECS / "pilot_2m.yaml").read_text().split("\nsweep:")[0]
-    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 15
+    assert stated_runs("pilot_2m.yaml") == len(runs) == 15
     assert {(c.env, c.agents) for _, c in runs} == TABLE1_SETTINGS - {("waterworld", 2)}
     assert {(c.algo, c.steps, c.preset, c.eval_every) for _, c in runs} == {("maddpg", 2_000_000, "cpu", 25_000)}
     for env, n in TABLE1_SETTINGS - {("waterworld", 2)}:  # each part of the header's commands
-        args = Namespace(config=str(SPECS / "pilot_2m.yaml"), set=[], seeds=None, seed_list=None, algos=None,
-                         out=str(tmp_path / "part"), only=f"env={env},agents={n}")
-        assert sorted(r.seed for r in plan(args)[1]) == [0, 1, 2]
+        part = expand("pilot_2m.yaml", tmp_path / "part", only=f"env={env},agents={n}")
+        assert sorted(c.seed for _, c in part) == [0, 1, 2] and {(c.env, c.agents) for _, c in part} == {(env, n)}
 
 
 def test_table1_at_the_pilot_budget_runs_each_setting_at_its_committed_onset(tmp_path):
@@ -84,8 +87,7 @@ def test_table1_at_the_pilot_budget_runs_each_setting_at_its_committed_onset(tmp
     where the committed pilot found MADDPG's onset, each at that onset (the first step with p < 0.05
     in onset.csv), and with the pilot's evaluation, so that its MADDPG runs are the pilot's."""
     runs = expand("table1_onset.yaml", tmp_path)
-    header = (SPECS / "table1_onset.yaml").read_text().split("\nsweep:")[0]
-    assert int(re.search(r"= (\d+) runs", header).group(1)) == len(runs) == 30
+    assert stated_runs("table1_onset.yaml") == len(runs) == 30
     with open(ROOT / "results" / "pilot" / "long" / "waterworld_2m" / "onset.csv", newline="") as f:
         first = next(r for r in csv.DictReader(f) if r["above_first"] == "True")
     assert {(c.env, c.agents, c.steps) for _, c in runs} == {(first["env"], int(first["agents"]), int(float(first["env_steps"])))}
@@ -556,6 +558,29 @@ def test_latent_seeds_ranks_early_exploration_against_the_final_return(tmp_path)
     assert stats["maddpg", "early explore/action_std"]["rho"] == pytest.approx(-1.0)
     assert ("fle", "first-eval fle/z_spread") not in {k for k, s in stats.items() if not math.isnan(s["rho"])}
     assert "| `fle` | 4 | 2 | 2.50 ± 0.65 |" in (out / "seeds.md").read_text()
+
+
+def test_explore_phases_averages_each_phase_per_run_then_over_seeds(tmp_path, capsys):
+    """scripts/explore_phases.py (docs/experiments.md, "Table 1 at the pilot's budget"): each run's
+    mean over the rows of a phase (bounds included), mean ± s.e. over an arm's seeds, blanks where
+    an algorithm does not log the metric, and Spearman's rho over the FLE runs only."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("explore_phases", ROOT / "scripts" / "explore_phases.py")
+    phases = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(phases)
+    root, point = tmp_path / "sweep", "env=waterworld,agents=2"
+    for seed, (final, std) in enumerate([(1.0, 0.1), (2.0, 0.3), (3.0, 0.5)]):
+        write_run(root, point, "fle", seed, final, "waterworld", 2, z_spread=0.2, action_std=std)
+        write_run(root, point, "maddpg", seed, final, "waterworld", 2, action_std=1.0 - std)
+    assert phases.main([str(root), "--early", "20", "--late", "25"]) == 0
+    out = capsys.readouterr().out
+    # early: the rows at 10 (9.0) and 20 (the run's own); late: the row at 25 (7.0) alone
+    early = [(9.0 + s) / 2 for s in (0.1, 0.3, 0.5)]
+    se = np.std(early, ddof=1) / math.sqrt(3)
+    assert f"| fle | 3 | 2.000 ± 0.577 | {np.mean(early):.3f} ± {se:.3f} | 7.000 ± 0.000 | " in out
+    assert "| maddpg | 3 | 2.000 ± 0.577 | " in out and out.split("| maddpg |")[1].split("\n")[0].endswith("| – | – | – | – |")
+    assert "FLE runs (3): Spearman's rho of early explore/action_std with the final evaluation: 1.000" in out
 
 
 def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsys):

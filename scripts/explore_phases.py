@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 
+from fle.fields import ConfigError
 from fle.report import final_value, find_runs, fmt, group_runs, mean_between, mean_se, spearman
 
 METRIC = "eval/return_mean"
@@ -24,7 +26,11 @@ def main(argv=None) -> int:
     p.add_argument("--early", type=float, default=300_000, help="end of the early phase, env steps")
     p.add_argument("--late", type=float, default=600_000, help="start of the late phase, env steps")
     args = p.parse_args(argv)
-    runs, _ = find_runs([args.runs])
+    try:
+        runs, _ = find_runs([args.runs])
+    except ConfigError as e:  # not a folder, no run folders, an unreadable config: one line, exit 2
+        print(f"explore_phases.py: {e}", file=sys.stderr)
+        return 2
     phases = {"early": (-math.inf, args.early), "late": (args.late, math.inf)}
 
     print("| arm | seeds | final | " + " | ".join(f"{k} {ph}" for k in PHASED for ph in phases) + " |")

@@ -581,6 +581,8 @@ def test_explore_phases_averages_each_phase_per_run_then_over_seeds(tmp_path, ca
     assert f"| fle | 3 | 2.000 ± 0.577 | {np.mean(early):.3f} ± {se:.3f} | 7.000 ± 0.000 | " in out
     assert "| maddpg | 3 | 2.000 ± 0.577 | " in out and out.split("| maddpg |")[1].split("\n")[0].endswith("| – | – | – | – |")
     assert "FLE runs (3): Spearman's rho of early explore/action_std with the final evaluation: 1.000" in out
+    assert phases.main([str(tmp_path / "absent")]) == 2
+    assert capsys.readouterr().err.strip() == f"explore_phases.py: '{tmp_path / 'absent'}' is not a folder"
 
 
 def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsys):

@@ -19,8 +19,10 @@
 # learned within 2,000,000 steps, not tuned until it learns.
 #
 #   env steps     2,000,000 per run; updates ~125,000 (one per 16 env steps after 1,000)
-#   wall time     measured on the first 50,000 steps of seed 0 of each setting (2 at a time on
-#                 2 cores, evaluations included; 2026-12-15, Intel Xeon VM): Multi-Walker N = 2
+#   wall time     measured on the first 50,000 steps of seed 0 of each setting (`fle train --algo
+#                 maddpg --env E --agents N --seed 0 --steps 50000` with this file's settings
+#                 above the grid, 2 at a time on 2 cores, evaluations included; the last row's
+#                 wall_s; 2026-12-15, Intel Xeon VM): Multi-Walker N = 2
 #                 38 s, N = 3 50 s, N = 4 69 s; Waterworld N = 5 39 s, N = 10 109 s. At those
 #                 rates a 2M-step run takes 25, 33, 46, 26 and 73 min, and a part (3 runs on 2
 #                 workers: two at once, then the third) about twice that: ~50 min to ~1 h 30 min,

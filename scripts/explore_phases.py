@@ -3,8 +3,11 @@ training: per run the mean of ``explore/action_std``, ``fle/z_spread`` and ``fle
 over the logged rows up to ``--early`` env steps and from ``--late`` on, then mean ± s.e. over
 the complete seeds of each arm; and, over the FLE runs (every arm of ``fle`` or ``fle_indep``),
 Spearman's rho of the early action spread and the early z spread with the final evaluation.
+``--metric`` names other logged columns to average the same way (e.g. the critics' ``q/pred``).
 
     python scripts/explore_phases.py results/table1_onset/runs --early 300000 --late 600000
+    python scripts/explore_phases.py results/pilot/2m/runs --early 1000000 --late 1000000 \
+        --metric eval/captures --metric eval/poison_hits --metric q/pred --metric explore/action_std
 """
 
 from __future__ import annotations
@@ -25,6 +28,8 @@ def main(argv=None) -> int:
     p.add_argument("runs", help="a sweep folder (or a committed copy of one)")
     p.add_argument("--early", type=float, default=300_000, help="end of the early phase, env steps")
     p.add_argument("--late", type=float, default=600_000, help="start of the late phase, env steps")
+    p.add_argument("--metric", action="append", metavar="NAME",
+                   help=f"a logged column to average per phase (repeatable; default: {', '.join(PHASED)})")
     args = p.parse_args(argv)
     try:
         runs, _ = find_runs([args.runs])
@@ -32,19 +37,20 @@ def main(argv=None) -> int:
         print(f"explore_phases.py: {e}", file=sys.stderr)
         return 2
     phases = {"early": (-math.inf, args.early), "late": (args.late, math.inf)}
+    metrics = args.metric or PHASED
 
-    print("| arm | seeds | final | " + " | ".join(f"{k} {ph}" for k in PHASED for ph in phases) + " |")
-    print("| --- " * (3 + len(PHASED) * len(phases)) + "|")
+    print("| setting | arm | seeds | final | " + " | ".join(f"{k} {ph}" for k in metrics for ph in phases) + " |")
+    print("| --- " * (4 + len(metrics) * len(phases)) + "|")
     fle_runs = []
     for g in group_runs(runs):
         cells = [fmt(*mean_se(final_value(r, METRIC, "metrics") for r in g.complete), 3)]
-        cells += [fmt(*mean_se(mean_between(r, k, *phases[ph]) for r in g.complete), 3) for k in PHASED for ph in phases]
-        print(f"| {g.arm} | {len(g.complete)} | " + " | ".join(cells) + " |")
+        cells += [fmt(*mean_se(mean_between(r, k, *phases[ph]) for r in g.complete), 3) for k in metrics for ph in phases]
+        print(f"| {g.env} N = {g.agents} | {g.arm} | {len(g.complete)} | " + " | ".join(cells) + " |")
         if g.algo.startswith("fle"):
             fle_runs += g.complete
 
     final = [final_value(r, METRIC, "metrics") for r in fle_runs]
-    for k in ("explore/action_std", "fle/z_spread"):
+    for k in ("explore/action_std", "fle/z_spread") if fle_runs else ():
         rho, pval = spearman([mean_between(r, k, *phases["early"]) for r in fle_runs], final)
         print(f"FLE runs ({len(fle_runs)}): Spearman's rho of early {k} with the final evaluation: "
               f"{rho:.3f} (p = {pval:.2g})")

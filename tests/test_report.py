@@ -6,6 +6,7 @@ import csv
 import json
 import math
 import re
+import shutil
 from argparse import Namespace
 from pathlib import Path
 
@@ -578,9 +579,17 @@ def test_explore_phases_averages_each_phase_per_run_then_over_seeds(tmp_path, ca
     # early: the rows at 10 (9.0) and 20 (the run's own); late: the row at 25 (7.0) alone
     early = [(9.0 + s) / 2 for s in (0.1, 0.3, 0.5)]
     se = np.std(early, ddof=1) / math.sqrt(3)
-    assert f"| fle | 3 | 2.000 ± 0.577 | {np.mean(early):.3f} ± {se:.3f} | 7.000 ± 0.000 | " in out
+    assert f"| waterworld N = 2 | fle | 3 | 2.000 ± 0.577 | {np.mean(early):.3f} ± {se:.3f} | 7.000 ± 0.000 | " in out
     assert "| maddpg | 3 | 2.000 ± 0.577 | " in out and out.split("| maddpg |")[1].split("\n")[0].endswith("| – | – | – | – |")
     assert "FLE runs (3): Spearman's rho of early explore/action_std with the final evaluation: 1.000" in out
+    # other columns by --metric; without FLE runs, no Spearman line
+    shutil.rmtree(root / point / "fle")
+    assert phases.main([str(root), "--early", "20", "--late", "25", "--metric", "explore/action_std"]) == 0
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == "| setting | arm | seeds | final | explore/action_std early | explore/action_std late |"
+    early = [(9.0 + 1.0 - s) / 2 for s in (0.1, 0.3, 0.5)]
+    assert f"| maddpg | 3 | 2.000 ± 0.577 | {np.mean(early):.3f} ± {np.std(early, ddof=1) / math.sqrt(3):.3f} | 7.000 ± 0.000 |" in out
+    assert "Spearman" not in out
     assert phases.main([str(tmp_path / "absent")]) == 2
     assert capsys.readouterr().err.strip() == f"explore_phases.py: '{tmp_path / 'absent'}' is not a folder"
 

@@ -171,6 +171,7 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
 # The committed runs of the CPU specs: the paper's algorithms, then the arms with `fle`'s defaults
 # as far as they have run (results/table1/README.md, results/figure4/README.md)
 TABLE1_COMPLETE, FIGURE4_COMPLETE, TABLE1_ONSET_COMPLETE = 180, 60, 30
+PILOT_2M_COMPLETE = 6  # Waterworld N = 5 and Multi-Walker N = 2 (results/pilot/2m/README.md)
 
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml",
                                      "pilot_long.yaml", "table1_onset.yaml", "pilot_2m.yaml")),
@@ -213,6 +214,7 @@ def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp
     (SPECS / "figure4.yaml", "figure4", {}, FIGURE4_COMPLETE, 60),
     (SPECS / "table1.yaml", "pilot", {"algos": "maddpg", "seed_list": "0,1,2"}, 18, 18),
     (SPECS / "table1_onset.yaml", "table1_onset", {}, TABLE1_ONSET_COMPLETE, 30),
+    (SPECS / "pilot_2m.yaml", "pilot/2m", {}, PILOT_2M_COMPLETE, 15),
     *((ROOT / "configs" / "latent_study.yaml", "latent", {"only": only}, 90, 90) for only in (
         "env=two_cars,agents=2", "env=turnplate,agents=5", "env_preset=didactic", "env=two_cars,agents=8")),
 ], ids=lambda v: getattr(v, "name", None))

@@ -7,7 +7,8 @@ Spearman's rho of the early action spread and the early z spread with the final 
 
     python scripts/explore_phases.py results/table1_onset/runs --early 300000 --late 600000
     python scripts/explore_phases.py results/pilot/2m/runs --early 1000000 --late 1000000 \
-        --metric eval/captures --metric eval/poison_hits --metric q/pred --metric explore/action_std
+        --metric eval/captures --metric train/captures --metric eval/poison_hits \
+        --metric train/episode_return --metric q/pred --metric explore/action_std
 """
 
 from __future__ import annotations

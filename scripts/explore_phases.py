@@ -42,19 +42,21 @@ def main(argv=None) -> int:
 
     print("| setting | arm | seeds | final | " + " | ".join(f"{k} {ph}" for k in metrics for ph in phases) + " |")
     print("| --- " * (4 + len(metrics) * len(phases)) + "|")
-    fle_runs = []
+    fle_runs, fle_finals = [], []
     for g in group_runs(runs):
-        cells = [fmt(*mean_se(final_value(r, METRIC, "metrics") for r in g.complete), 3)]
+        finals = [final_value(r, METRIC, "metrics") for r in g.complete]
+        cells = [fmt(*mean_se(finals), 3)]
         cells += [fmt(*mean_se(mean_between(r, k, *phases[ph]) for r in g.complete), 3) for k in metrics for ph in phases]
         print(f"| {g.env} N = {g.agents} | {g.arm} | {len(g.complete)} | " + " | ".join(cells) + " |")
         if g.algo.startswith("fle"):
             fle_runs += g.complete
+            fle_finals += finals
 
-    final = [final_value(r, METRIC, "metrics") for r in fle_runs]
-    for k in ("explore/action_std", "fle/z_spread") if fle_runs else ():
-        rho, pval = spearman([mean_between(r, k, *phases["early"]) for r in fle_runs], final)
-        print(f"FLE runs ({len(fle_runs)}): Spearman's rho of early {k} with the final evaluation: "
-              f"{rho:.3f} (p = {pval:.2g})")
+    if fle_runs:
+        for k in ("explore/action_std", "fle/z_spread"):
+            rho, pval = spearman([mean_between(r, k, *phases["early"]) for r in fle_runs], fle_finals)
+            print(f"FLE runs ({len(fle_runs)}): Spearman's rho of early {k} with the final evaluation: "
+                  f"{rho:.3f} (p = {pval:.2g})")
     return 0
 
 

@@ -27,6 +27,16 @@ TABLE1_SETTINGS = {("waterworld", 2), ("waterworld", 5), ("waterworld", 10),
                    ("multiwalker", 2), ("multiwalker", 3), ("multiwalker", 4)}
 
 
+def script(name: str):
+    """``scripts/<name>.py`` imported as a module (the scripts folder is not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "scripts" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 # -- the sweep specs ----------------------------------------------------------------------------
 def expand(name: str, tmp_path, only: str | None = None):
     """Every run of a spec (or of its part ``--only``), with its resolved config (as the sweep
@@ -535,11 +545,7 @@ def test_latent_seeds_ranks_early_exploration_against_the_final_return(tmp_path)
     """scripts/latent_seeds.py (docs/latent.md, "What separates the runs that learn"): the early
     window's mean action std per run, Spearman's rho against the final return (1 for a monotone
     relation, -1 reversed), and the runs that learned, per algorithm and per arm."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("latent_seeds", ROOT / "scripts" / "latent_seeds.py")
-    seeds = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(seeds)
+    seeds = script("latent_seeds")
     root = tmp_path / "sweep"
     point = "env=turnplate,agents=5"
     for seed, (final, std) in enumerate([(1.0, 0.1), (2.0, 0.3), (3.0, 0.5), (4.0, 0.7)]):
@@ -567,11 +573,7 @@ def test_explore_phases_averages_each_phase_per_run_then_over_seeds(tmp_path, ca
     """scripts/explore_phases.py (docs/experiments.md, "Table 1 at the pilot's budget"): each run's
     mean over the rows of a phase (bounds included), mean ± s.e. over an arm's seeds, blanks where
     an algorithm does not log the metric, and Spearman's rho over the FLE runs only."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("explore_phases", ROOT / "scripts" / "explore_phases.py")
-    phases = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(phases)
+    phases = script("explore_phases")
     root, point = tmp_path / "sweep", "env=waterworld,agents=2"
     for seed, (final, std) in enumerate([(1.0, 0.1), (2.0, 0.3), (3.0, 0.5)]):
         write_run(root, point, "fle", seed, final, "waterworld", 2, z_spread=0.2, action_std=std)
@@ -600,11 +602,7 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     """scripts/collect_sweep.py on a sweep run in two parts from two commits: each run's row comes
     from the part that ran it (not the later part that skipped it), each point gets the commit its
     settings name, no absolute path survives, and a point no --commit names is one line, exit 2."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("collect_sweep", ROOT / "scripts" / "collect_sweep.py")
-    collect = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(collect)
+    collect = script("collect_sweep")
     root = tmp_path / "sweep"
     small, large = "env=turnplate,agents=5", "env=turnplate,agents=10"
     for point, agents in ((small, 5), (large, 10)):
@@ -662,11 +660,7 @@ def test_latent_defaults_applies_the_rule_fixed_before_the_study(tmp_path, capsy
     """scripts/latent_defaults.py: an arm better (p < 0.05, higher mean) on the most settings
     and worse on none; ties to the higher mean z spread; MADDPG arms are no candidates; no arm
     better anywhere keeps the baseline; a file that is no summary is one line, exit 2."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("latent_defaults", ROOT / "scripts" / "latent_defaults.py")
-    rule = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(rule)
+    rule = script("latent_defaults")
     header = ["env", "agents", "env_preset", "arm", "algo", "seeds", "mean", "fle/z_spread mean", "baseline", "p"]
 
     def write(rows, name):

@@ -186,6 +186,12 @@ def read_run(path: Path) -> Run:
         except (OSError, csv.Error, UnicodeDecodeError):
             raise ConfigError(f"'{path}/metrics.csv' cannot be read as CSV") from None
     env_steps = int(status.get("env_steps", 0))
+    if status.get("status") == "running" and rows:
+        # run.json names the step a running run (re)started from; its metrics say how far it has got
+        try:
+            env_steps = max(env_steps, int(float(rows[-1].get("env_steps") or 0)))
+        except ValueError:
+            pass
     heatmap = read_json(path / "inspect" / "heatmap.json")
     if heatmap is not None and (heatmap.get("env_steps") != env_steps or not isinstance(heatmap.get("shares"), dict)):
         heatmap = None

@@ -422,6 +422,15 @@ def test_report_lists_failed_missing_and_unevaluated_runs(sweep, tmp_path, capsy
     assert "failed at 10 env steps" in capsys.readouterr().out
 
 
+def test_report_says_how_far_a_running_run_has_got(sweep, tmp_path):
+    """run.json names the step a running run started from (0, or where it resumed); the report's
+    line for it names its last metrics row, which is how far it has got."""
+    run = write_run(sweep, "env=waterworld,agents=5", "fle", 3, 0.0, "waterworld", 5, status="running")
+    (run / "run.json").write_text(json.dumps({"status": "running", "env_steps": 0}))
+    report(sweep, tmp_path / "out")
+    assert "env=waterworld,agents=5/fle/s3`: running at 25 env steps" in (tmp_path / "out" / "summary.md").read_text()
+
+
 def test_report_writes_the_figure4_scaling_and_diagnostic_plots(sweep, tmp_path):
     from PIL import Image
 

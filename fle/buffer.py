@@ -122,6 +122,11 @@ class ReplayBuffer:
         arrays = [getattr(self, k) for k in self._RINGS] + [self.side_obs]
         return sum(a.nbytes for a in arrays)
 
+    def nbytes_at(self, env_steps: int) -> int:
+        """What :meth:`filled_nbytes` will be after ``env_steps`` steps (the side table aside)."""
+        rows = min(self.rows, -(-env_steps // self.n_envs))
+        return sum(getattr(self, k)[:rows].nbytes for k in self._RINGS)
+
     def filled_nbytes(self) -> int:
         """What :meth:`state_dict` holds: the rows written so far and the side table."""
         return sum(getattr(self, k)[: self.size].nbytes for k in self._RINGS) + self.side_obs.nbytes

@@ -141,7 +141,11 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     env, learner, counters = loop.env, loop.learner, loop.c
     obs = env.reset(seed=cfg.seed)
     if resume:
-        obs = restore(run, cfg, loop)
+        obs = restore(run, cfg, loop, log)
+    elif cfg.checkpoint_replay and (reach := loop.buffer.nbytes_at(cfg.steps)) > cfg.replay_max_mb * 2**20:
+        log(f"note: the replay buffer reaches {reach / 2**20:.0f} MiB in this run, above replay_max_mb "
+            f"({cfg.replay_max_mb:g} MiB): once it fills past that, checkpoints leave it out and a resume "
+            f"restarts it empty (a valid run, not bitwise the uninterrupted one)")
     run.checkpoints.mkdir(parents=True, exist_ok=True)
     with StopRequested() as stop:  # from the run's first file on: a Ctrl-C stops at a checkpoint
         metrics = MetricsWriter(run.metrics, metric_columns(learner, env))
@@ -417,7 +421,10 @@ def comparable(cfg_dict: dict) -> dict:
     return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device", "steps", "algo_defaults")}
 
 
-def restore(run: RunFolder, cfg: Config, loop) -> np.ndarray:
+def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
+    """Load ``latest.pt`` into ``loop``; record the resume in ``run.json`` (``resumes``: its
+    env step and whether the replay buffer came back), since one without the buffer is a valid
+    run but no longer bitwise the uninterrupted one."""
     state = load_checkpoint(run.latest)
     if comparable(state["config"]) != comparable(to_dict(cfg)):
         diff = sorted(k for k in comparable(to_dict(cfg)) if state["config"].get(k) != to_dict(cfg).get(k))
@@ -440,6 +447,12 @@ def restore(run: RunFolder, cfg: Config, loop) -> np.ndarray:
     except (KeyError, RuntimeError, ValueError, TypeError) as exc:
         raise RunError(f"checkpoint '{run.latest}' does not fit this run ({type(exc).__name__}: {exc})") from None
     truncate_metrics(run.metrics, loop.c.env_steps)  # rows after the checkpoint will be redone
+    replay = "restored" if "buffer" in state else "restarted empty"
+    if "buffer" not in state:
+        log(f"resuming at {loop.c.env_steps} env steps with an empty replay buffer: the checkpoint holds none "
+            f"(checkpoint_replay {cfg.checkpoint_replay}, replay_max_mb {cfg.replay_max_mb:g}), so from here "
+            f"the run is valid but not bitwise the uninterrupted one")
+    run.set_status(resumes=[*run.status().get("resumes", []), {"env_steps": loop.c.env_steps, "replay": replay}])
     return state["obs"].numpy().copy()
 
 

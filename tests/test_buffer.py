@@ -192,3 +192,12 @@ def test_load_refuses_a_state_whose_rows_do_not_match(bad):
         state["size"] = 50
     with pytest.raises(ValueError, match="replay buffer '.*' has shape"):  # our message, not numpy's
         ReplayBuffer(40, E, N, D, A).load_state_dict(state)
+
+
+@pytest.mark.parametrize("capacity", [40, 13])  # 13: full before the end
+def test_nbytes_at_foretells_what_a_checkpoint_will_hold(capacity):
+    # `fle train` warns from nbytes_at(steps) that a run's buffer will not fit its checkpoints.
+    buf = ReplayBuffer(capacity, E, N, D, A)
+    for t, item in enumerate(stream(30, set()), start=1):
+        buf.add(*item)
+        assert buf.nbytes_at(t * E) == buf.filled_nbytes() - buf.side_obs.nbytes

@@ -270,3 +270,21 @@ def test_killed_after_the_final_checkpoint_resumes_to_complete(tmp_path, finishe
     assert json.loads((run / "run.json").read_text())["status"] == "complete"
     assert (run / "metrics.csv").read_text() == rows_before  # nothing redone, nothing lost
     assert "final eval return:" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("replay_max_mb,replay", [("512", "restored"), ("0", "restarted empty")])
+def test_a_resume_says_and_records_whether_the_replay_buffer_came_back(tmp_path, capsys, replay_max_mb, replay):
+    # A replay buffer above replay_max_mb stays out of the checkpoints, so a resume restarts it
+    # empty: a valid run, but not the uninterrupted one. That must be said when the run starts,
+    # said again at the resume, and kept in run.json, where a results folder can show it.
+    run = tmp_path / "run"
+    args = ["--env", "multiwalker", "--agents", "2", "--algo", "maddpg", "--out", str(run), *SMALL,
+            "--set", "env.max_cycles=30", "--set", f"replay_max_mb={replay_max_mb}"]
+    assert main(["train", "--steps", "60", *args]) == 0
+    started = capsys.readouterr().out
+    assert ("checkpoints leave it out" in started) == (replay == "restarted empty")
+    assert main(["train", "--resume", str(run), "--steps", "120", "--no-progress"]) == 0
+    resumed = capsys.readouterr().out
+    assert ("with an empty replay buffer" in resumed) == (replay == "restarted empty")
+    status = json.loads((run / "run.json").read_text())
+    assert status["status"] == "complete" and status["resumes"] == [{"env_steps": 60, "replay": replay}]

@@ -417,8 +417,11 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
 def comparable(cfg_dict: dict) -> dict:
     """The settings that must match for a checkpoint to belong to a config (``steps`` may grow:
     a resumed run can be extended; ``algo_defaults`` only says how the fields no layer set were
-    filled, and the values it filled are compared themselves)."""
-    return {k: v for k, v in cfg_dict.items() if k not in ("progress", "out", "device", "steps", "algo_defaults")}
+    filled, and the values it filled are compared themselves; ``checkpoint_replay`` and
+    ``replay_max_mb`` decide what a checkpoint keeps, not what is learned, so a sweep can raise
+    the limit for new runs beside complete ones)."""
+    return {k: v for k, v in cfg_dict.items()
+            if k not in ("progress", "out", "device", "steps", "algo_defaults", "checkpoint_replay", "replay_max_mb")}
 
 
 def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:

@@ -162,6 +162,15 @@ def test_a_folder_holding_another_experiment_is_refused(swept, tmp_path, capsys)
     assert "batch_size" in one_line_error(capsys)
 
 
+def test_what_a_checkpoint_keeps_does_not_make_another_experiment(swept, tmp_path):
+    # Raising replay_max_mb (so that a big replay buffer goes into the checkpoints and a resume
+    # stays exact) changes no learned number: complete runs made with the old limit are kept.
+    _, out = swept
+    config = write_yaml(tmp_path / "keep_replay.yaml", {**TINY, "replay_max_mb": 4096.0, "checkpoint_replay": False})
+    assert sweep(config, out) == 0
+    assert {r["action"] for r in summary(out).values()} == {"skip"}
+
+
 def test_without_ray_the_sweep_says_how_to_install_it(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # makes `import ray` fail
     config = write_yaml(tmp_path / "tiny.yaml", TINY)

@@ -142,7 +142,7 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     obs = env.reset(seed=cfg.seed)
     if resume:
         obs = restore(run, cfg, loop, log)
-    elif cfg.checkpoint_replay and (reach := loop.buffer.nbytes_at(cfg.steps)) > cfg.replay_max_mb * 2**20:
+    if cfg.checkpoint_replay and (reach := loop.buffer.nbytes_at(cfg.steps)) > cfg.replay_max_mb * 2**20:
         log(f"note: the replay buffer reaches {reach / 2**20:.0f} MiB in this run, above replay_max_mb "
             f"({cfg.replay_max_mb:g} MiB): once it fills past that, checkpoints leave it out and a resume "
             f"restarts it empty (a valid run, not bitwise the uninterrupted one)")

@@ -200,4 +200,5 @@ def test_nbytes_at_foretells_what_a_checkpoint_will_hold(capacity):
     buf = ReplayBuffer(capacity, E, N, D, A)
     for t, item in enumerate(stream(30, set()), start=1):
         buf.add(*item)
-        assert buf.nbytes_at(t * E) == buf.filled_nbytes() - buf.side_obs.nbytes
+        for steps in (t * E - 1, t * E):  # a last iteration that is partly past the budget still runs
+            assert buf.nbytes_at(steps) == buf.filled_nbytes() - buf.side_obs.nbytes

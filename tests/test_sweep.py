@@ -4,6 +4,7 @@
 import csv
 import json
 import math
+import shutil
 import sys
 
 import pytest
@@ -165,7 +166,8 @@ def test_a_folder_holding_another_experiment_is_refused(swept, tmp_path, capsys)
 def test_what_a_checkpoint_keeps_does_not_make_another_experiment(swept, tmp_path):
     # Raising replay_max_mb (so that a big replay buffer goes into the checkpoints and a resume
     # stays exact) changes no learned number: complete runs made with the old limit are kept.
-    _, out = swept
+    out = tmp_path / "copy"
+    shutil.copytree(swept[1], out)  # the shared sweep stays as the other tests expect it
     config = write_yaml(tmp_path / "keep_replay.yaml", {**TINY, "replay_max_mb": 4096.0, "checkpoint_replay": False})
     assert sweep(config, out) == 0
     assert {r["action"] for r in summary(out).values()} == {"skip"}

@@ -120,6 +120,9 @@ class Run:
     point: dict[str, str] = field(default_factory=dict)  # the sweep point's settings, from its folder name
     heatmap: dict | None = None  # inspect/heatmap.json, when it was made at the run's final step
     modes: dict | None = None  # inspect/modes.json (each pair's mode shares), likewise
+    # env steps at which a resume restarted the replay buffer empty (run.json's `resumes`): from
+    # there the run is valid but not the uninterrupted one
+    replay_restarts: list[int] = field(default_factory=list)
 
     @property
     def setting(self) -> tuple[str, int, str]:
@@ -198,8 +201,10 @@ def read_run(path: Path) -> Run:
     modes = read_json(path / "inspect" / "modes.json")
     if modes is not None and (modes.get("env_steps") != env_steps or not isinstance(modes.get("pairs"), list)):
         modes = None
+    restarts = [int(r.get("env_steps", 0)) for r in status.get("resumes", [])
+                if isinstance(r, dict) and r.get("replay") == "restarted empty"]
     return Run(path, config, status.get("status", "unknown"), env_steps, rows, read_json(path / "eval.json"),
-               sweep_point(path, config["algo"]), heatmap, modes)
+               sweep_point(path, config["algo"]), heatmap, modes, restarts)
 
 
 def sweep_point(path: Path, algo: str) -> dict[str, str]:
@@ -406,7 +411,8 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
         for r in g.runs:
             row = {"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": g.arm, "algo": g.algo,
                    "seed": r.config.get("seed"), "status": r.status, "env_steps": r.env_steps,
-                   "path": str(r.path), metric: final_value(r, metric, source)}
+                   "path": str(r.path), metric: final_value(r, metric, source),
+                   "replay_restarts": " ".join(map(str, r.replay_restarts))}
             row.update({d: at_last_eval(r, d, metric) for d in DIAGNOSTICS})
             row.update({s: final_value(r, s, source) for s in stats})
             shares = {m: final_value(r, MODE_PREFIX + m, source) for m in modes}
@@ -518,6 +524,11 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
     left_out = problems(run_rows, missing, metric)
     if left_out:
         lines += ["", "Runs not averaged:", "", *left_out]
+    restarted = [r for r in run_rows if r["replay_restarts"]]
+    if restarted:
+        lines += ["", "Runs resumed with their replay buffer restarted empty (its checkpoint held none), so "
+                  "valid but not the uninterrupted run from that step on (averaged with the others):", ""]
+        lines += [f"- `{r['path']}`: at {r['replay_restarts'].replace(' ', ', ')} env steps" for r in restarted]
     return "\n".join(lines) + "\n"
 
 

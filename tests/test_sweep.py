@@ -234,6 +234,25 @@ def test_report_on_a_sweep_writes_table_csv_and_curves(swept, tmp_path):
         assert len(list(csv.DictReader(fh))) == len(ALGOS) * len(SEEDS)
 
 
+def test_report_names_the_runs_resumed_without_their_replay_buffer(tmp_path):
+    # Such a run is valid but, from its resume on, not the uninterrupted one: the report keeps it
+    # in the means and says which run and from which step, so nobody reads it as exact.
+    root = tmp_path / "runs"
+    fake_run(root, "fle", 0, 1.0, (1.0, 0.0, 0.0))
+    fake_run(root, "fle", 1, 2.0, (0.0, 1.0, 0.0))
+    status = root / "fle" / "s1" / "run.json"
+    status.write_text(json.dumps({**json.loads(status.read_text()), "resumes": [
+        {"env_steps": 10, "replay": "restored"}, {"env_steps": 15, "replay": "restarted empty"}]}))
+    assert main(["report", str(root), "--out", str(tmp_path / "report")]) == 0
+    table = (tmp_path / "report" / "summary.md").read_text()
+    named = [line for line in table.splitlines() if line.startswith("- `") and "env steps" in line]
+    assert named == [f"- `{root / 'fle' / 's1'}`: at 15 env steps"]
+    with open(tmp_path / "report" / "runs.csv", newline="") as fh:
+        assert {r["seed"]: r["replay_restarts"] for r in csv.DictReader(fh)} == {"0": "", "1": "15"}
+    with open(tmp_path / "report" / "summary.csv", newline="") as fh:
+        assert next(csv.DictReader(fh))["seeds"] == "2"  # averaged with the others, not dropped
+
+
 @pytest.mark.parametrize("args,names", [
     (["{missing}"], "is not a folder"),
     (["{empty}"], "no run folders"),

@@ -122,14 +122,16 @@ class ReplayBuffer:
         arrays = [getattr(self, k) for k in self._RINGS] + [self.side_obs]
         return sum(a.nbytes for a in arrays)
 
+    def _rings_nbytes(self, rows: int) -> int:
+        return sum(getattr(self, k)[:rows].nbytes for k in self._RINGS)
+
     def nbytes_at(self, env_steps: int) -> int:
         """What :meth:`filled_nbytes` will be after ``env_steps`` steps (the side table aside)."""
-        rows = min(self.rows, -(-env_steps // self.n_envs))
-        return sum(getattr(self, k)[:rows].nbytes for k in self._RINGS)
+        return self._rings_nbytes(min(self.rows, -(-env_steps // self.n_envs)))
 
     def filled_nbytes(self) -> int:
         """What :meth:`state_dict` holds: the rows written so far and the side table."""
-        return sum(getattr(self, k)[: self.size].nbytes for k in self._RINGS) + self.side_obs.nbytes
+        return self._rings_nbytes(self.size) + self.side_obs.nbytes
 
     def state_dict(self) -> dict:
         """The ``size`` rows written so far, not the empty rest of the rings: until the ring

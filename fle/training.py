@@ -451,7 +451,7 @@ def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
         raise RunError(f"checkpoint '{run.latest}' does not fit this run ({type(exc).__name__}: {exc})") from None
     truncate_metrics(run.metrics, loop.c.env_steps)  # rows after the checkpoint will be redone
     replay = "restored" if "buffer" in state else "restarted empty"
-    if "buffer" not in state:
+    if replay == "restarted empty":
         log(f"resuming at {loop.c.env_steps} env steps with an empty replay buffer: the checkpoint holds none "
             f"(checkpoint_replay {cfg.checkpoint_replay}, replay_max_mb {cfg.replay_max_mb:g}), so from here "
             f"the run is valid but not bitwise the uninterrupted one")

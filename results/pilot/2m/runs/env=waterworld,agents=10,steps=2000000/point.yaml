@@ -6,3 +6,4 @@ checkpoint_every: 50000
 env: waterworld
 agents: 10
 steps: 2000000
+replay_max_mb: '1024'

@@ -6,7 +6,7 @@ algo_defaults: false
 env_preset: paper
 steps: 2000000
 seed: 2
-out: pilot_2m_f/env=waterworld,agents=10,steps=2000000/maddpg/s2
+out: pilot_2m_g/env=waterworld,agents=10,steps=2000000/maddpg/s2
 device: auto
 env_settings: {}
 torch_threads: 1
@@ -62,7 +62,7 @@ mode_samples: 200
 log_every: 5000
 checkpoint_every: 50000
 checkpoint_replay: true
-replay_max_mb: 512.0
+replay_max_mb: 1024.0
 progress: false
 versions:
   fle: 0.1.0

@@ -264,6 +264,7 @@ PASSTHROUGH = {  # command -> (the module whose main(argv) runs it, what it does
     "bench": ("fle.bench", "benchmarks: env speed, trainer speed"),
     "sweep": ("fle.sweep", "multi-seed sweeps on Ray"),
     "report": ("fle.report", "tables and plots from run folders"),
+    "probe": ("fle.probe", "can an exploration scheme find the reward? (a zero or untrained policy)"),
     "inspect": ("fle.figures", "latent heatmaps, sampled trajectories, t-SNE (Sec. 4.4)"),
 }
 

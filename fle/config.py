@@ -103,8 +103,15 @@ class Config:
                          "between (restarted at episode starts); 0 holds one eps for the whole episode.", min=0)
     share_local_latent: bool = F(False, "FLE: one pi_theta1(o_i, z_g) for all agents (Eq. 6 writes theta_1 "
                                  "without an agent index) instead of one per agent.")
+    latent_skip: float = F(0.0, "FLE: a linear path W_i z_g from the shared latent to each agent's pre-tanh "
+                           "action, every W_i starting as one matrix with columns of norm latent_skip, so that "
+                           "z_g moves the team's actions together from the first step (docs/exploration.md); "
+                           "0: off (paper).", min=0.0)
     ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion, MADDPG / PS-DDPG (paper: 0.15).", min=0.0)
     ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck noise scale, MADDPG / PS-DDPG (paper: 0.2).", min=0.0)
+    ou_corr: float = F(0.0, "Correlation of the OU noise across agents, MADDPG / PS-DDPG: each agent's noise is "
+                       "sqrt(1 - ou_corr) of its own process plus sqrt(ou_corr) of one the team shares; 0 independent "
+                       "(paper), 1 one process broadcast to every agent.", min=0.0, max=1.0)
     replay_float16: bool = F(False, "Store observations as float16 in the replay buffer (halves its memory).")
 
     # -- evaluation, logging, checkpoints ------------------------------------------------------
@@ -141,6 +148,7 @@ PRESETS: dict[str, dict[str, Any]] = {
         # Our extensions (docs/latent.md) off by name, so that a change of the `fle` defaults
         # chosen by the latent study never reaches the paper as run.
         "mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False, "out_init": None,
+        "ou_corr": 0.0, "latent_skip": 0.0,
         "steps": 1_000_000, "eval_every": 50_000, "log_every": 10_000, "checkpoint_every": 50_000,
     },
 }

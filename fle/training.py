@@ -267,6 +267,7 @@ class TrainLoop:
         for k, v in self.update_logs.items():
             row[k] = mean_or_nan(v)
         row["explore/action_std"] = self.learner.explore_stats.std()
+        row["explore/corr"] = self.learner.explore_stats.corr()
         self.learner.explore_stats.clear()
         row["eval/return_mean"] = row["eval/return_se"] = math.nan
         if evaluate_now:
@@ -414,6 +415,9 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
     save_checkpoint(path, state)
 
 
+FIELD_DEFAULTS = to_dict(Config())
+
+
 def comparable(cfg_dict: dict) -> dict:
     """The settings that must match for a checkpoint to belong to a config (``steps`` may grow:
     a resumed run can be extended; ``algo_defaults`` only says how the fields no layer set were
@@ -429,8 +433,11 @@ def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
     env step and whether the replay buffer came back), since one without the buffer is a valid
     run but no longer bitwise the uninterrupted one."""
     state = load_checkpoint(run.latest)
-    if comparable(state["config"]) != comparable(to_dict(cfg)):
-        diff = sorted(k for k in comparable(to_dict(cfg)) if state["config"].get(k) != to_dict(cfg).get(k))
+    # A setting added after the checkpoint was written ran at its default, which keeps the
+    # behaviour that came before it
+    saved = {**FIELD_DEFAULTS, **state["config"]}
+    if comparable(saved) != comparable(to_dict(cfg)):
+        diff = sorted(k for k in comparable(to_dict(cfg)) if saved.get(k) != to_dict(cfg).get(k))
         raise RunError(f"checkpoint '{run.latest}' was written with another config (differs in: {', '.join(diff)})")
     try:
         loop.learner.load_full_state(state["learner"])

@@ -890,7 +890,7 @@ def test_log_columns_name_what_update_returns(algo, agent_updates):
     logs = learner.update(batch(rows=rows))
     columns = learner.log_columns()
     assert set(logs) <= set(columns)
-    assert set(columns) - set(logs) <= {"explore/action_std", *LATENT_COLUMNS}
+    assert set(columns) - set(logs) <= {"explore/action_std", "explore/corr", *LATENT_COLUMNS}
 
 
 def test_fle_collects_with_the_online_commander():

@@ -37,7 +37,15 @@ class Commander(nn.Module):
 
 class PolicyDecoder(nn.Module):
     """pi_theta2(a_i | o_i, pi_theta1(o_i, z_g)) for every agent (Eq. 6), per-agent weights; with
-    ``share_local_latent`` one pi_theta1 for all agents (Eq. 6 writes theta_1 without an index)."""
+    ``share_local_latent`` one pi_theta1 for all agents (Eq. 6 writes theta_1 without an index).
+
+    ``latent_skip`` > 0 (our extension, not the paper's) adds a linear path from z_g to each agent's
+    pre-tanh output, W_i z_g. Through pi_theta1 and pi_theta2 alone, z_g reaches the N actions
+    through N independently initialised networks, so at the start the perturbations it causes are
+    small and uncorrelated across agents (docs/exploration.md). Every W_i starts as the same matrix,
+    its columns of norm ``latent_skip``: one sample of z_g then moves every agent's action the same
+    way, by a pre-tanh std of ``latent_skip`` per unit of sigma, from the first step. The W_i are
+    the agents' own weights, trained with the decoders, so each agent can learn its own reading."""
 
     def __init__(self, n_agents: int, obs_dim: int, act_dim: int, cfg):
         super().__init__()
@@ -45,18 +53,38 @@ class PolicyDecoder(nn.Module):
         self.local = make_mlp(cfg, local_groups, obs_dim + cfg.latent_dim, cfg.local_latent_hidden,
                               cfg.local_latent_dim)
         self.head = make_mlp(cfg, n_agents, obs_dim + cfg.local_latent_dim, cfg.actor_hidden, act_dim, out_act="tanh")
+        self.skip = None
+        if cfg.latent_skip > 0:
+            self.skip = make_mlp(cfg, n_agents, cfg.latent_dim, (), act_dim)
+            with torch.no_grad():
+                w, b = self.skip.weights[0], self.skip.biases[0]  # [N, latent_dim, act_dim], [N, 1, act_dim]
+                shared = w[0] / w[0].norm(dim=0, keepdim=True) * cfg.latent_skip
+                w.copy_(shared.expand_as(w))
+                b.zero_()
 
     def forward(self, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """``obs`` ``[B, N, obs_dim]``, ``z_g`` ``[B, N, latent_dim]`` -> ``[B, N, act_dim]`` (and the
         pre-tanh output with ``preact``)."""
         z_i = self.local(torch.cat([obs, z_g], -1))
-        return self.head(torch.cat([obs, z_i], -1), preact=preact)
+        x = torch.cat([obs, z_i], -1)
+        if self.skip is None:
+            return self.head(x, preact=preact)
+        return self._with_skip(self.head(x, preact=True)[1] + self.skip(z_g), preact)
 
     def agent_forward(self, agent: int, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """Agent ``agent``'s decoder alone: ``obs`` ``[B, obs_dim]``, ``z_g`` ``[B, latent_dim]`` ->
         ``[B, act_dim]`` (and the pre-tanh output with ``preact``)."""
         z_i = self.local.group_forward(agent, torch.cat([obs, z_g], -1))
-        return self.head.group_forward(agent, torch.cat([obs, z_i], -1), preact=preact)
+        x = torch.cat([obs, z_i], -1)
+        if self.skip is None:
+            return self.head.group_forward(agent, x, preact=preact)
+        pre = self.head.group_forward(agent, x, preact=True)[1] + self.skip.group_forward(agent, z_g)
+        return self._with_skip(pre, preact)
+
+    @staticmethod
+    def _with_skip(pre: torch.Tensor, preact: bool):
+        act = torch.tanh(pre)
+        return (act, pre) if preact else act
 
 
 class LatentRegressor(nn.Module):

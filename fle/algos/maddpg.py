@@ -53,40 +53,63 @@ class RunningStd:
 
 class OUNoise:
     """Ornstein-Uhlenbeck exploration noise, one process per env, agent and action dimension
-    (dt = 1): x <- x - theta * x + sigma * N(0, 1)."""
+    (dt = 1): x <- x - theta * x + sigma * N(0, 1).
 
-    def __init__(self, shape, theta: float, sigma: float, rng: np.random.Generator):
-        self.theta, self.sigma, self.rng = theta, sigma, rng
+    ``corr`` > 0 (``ou_corr``) shares it across agents: every agent's noise is
+    sqrt(1 - corr) x_i + sqrt(corr) c, with c one more process per env copy and action dimension,
+    seen by all agents. Each agent's noise is then the same OU process as without sharing (a sum of
+    independent OU processes with one theta is one, its variances adding up) and two agents'
+    noises correlate by ``corr``; 1 broadcasts one process to the whole team. Agents share an action
+    space here (``[n_envs, N, act_dim]``), so component k means the same for every agent."""
+
+    def __init__(self, shape, theta: float, sigma: float, rng: np.random.Generator, corr: float = 0.0):
+        self.theta, self.sigma, self.rng, self.corr = theta, sigma, rng, corr
         self.x = np.zeros(shape, np.float32)
+        # drawn only when shared, so that ou_corr = 0 keeps the generator's stream as it was
+        self.shared = np.zeros((shape[0], 1, shape[2]), np.float32) if corr > 0 else None
 
     def sample(self) -> np.ndarray:
         self.x += -self.theta * self.x + self.sigma * self.rng.standard_normal(self.x.shape, np.float32)
-        return self.x
+        if self.shared is None:
+            return self.x
+        self.shared += -self.theta * self.shared + self.sigma * self.rng.standard_normal(self.shared.shape, np.float32)
+        return np.float32(math.sqrt(1.0 - self.corr)) * self.x + np.float32(math.sqrt(self.corr)) * self.shared
 
     def reset(self, mask: np.ndarray) -> None:
         self.x[mask] = 0.0
+        if self.shared is not None:
+            self.shared[mask] = 0.0
 
     def state_dict(self) -> dict:
-        return {"x": torch.from_numpy(self.x.copy())}
+        shared = {"shared": torch.from_numpy(self.shared.copy())} if self.shared is not None else {}
+        return {"x": torch.from_numpy(self.x.copy()), **shared}
 
     def load_state_dict(self, s: dict) -> None:
         self.x[...] = s["x"].numpy()
+        if self.shared is not None:
+            self.shared[...] = s["shared"].numpy()
 
 
 class ExploreStats:
-    """``explore/action_std``: the std, in action space, of what exploration adds to the policy's
-    action while collecting (the clipped OU noise of MADDPG and PS-DDPG; for FLE the action at the
-    sampled z_g minus the action at z_g = mu), per agent and action dimension over the steps and
-    env copies since the last log row, then averaged."""
+    """What exploration adds to the policy's action while collecting (the clipped OU noise of
+    MADDPG and PS-DDPG; for FLE the action at the sampled z_g minus the action at z_g = mu), over
+    the steps and env copies since the last log row:
+
+    - ``explore/action_std``: its std per agent and action dimension, averaged;
+    - ``explore/corr``: the correlation of two agents' additions in the same action dimension,
+      averaged over agent pairs and dimensions (1: the team explores as one; 0: each agent alone;
+      NaN with one agent or no exploration)."""
 
     def __init__(self):
-        self.count, self.total, self.squares = 0, 0.0, 0.0
+        self.count, self.total, self.squares, self.cross = 0, 0.0, 0.0, 0.0
 
     def add(self, added: np.ndarray) -> None:
         """``added`` ``[n_envs, N, act_dim]``."""
         self.count += added.shape[0]
         self.total = self.total + added.sum(0, dtype=np.float64)
         self.squares = self.squares + np.square(added, dtype=np.float64).sum(0)
+        d = added.astype(np.float64)
+        self.cross = self.cross + np.einsum("eia,eja->ija", d, d)  # [N, N, act_dim]
 
     def std(self) -> float:
         if self.count == 0:
@@ -94,14 +117,28 @@ class ExploreStats:
         mean = self.total / self.count
         return float(np.sqrt(np.maximum(self.squares / self.count - mean * mean, 0.0)).mean())
 
+    def corr(self) -> float:
+        if self.count == 0 or np.ndim(self.cross) < 3 or self.cross.shape[0] < 2:
+            return math.nan
+        mean = self.total / self.count                                        # [N, A]
+        cov = self.cross / self.count - mean[:, None, :] * mean[None, :, :]    # [N, N, A]
+        var = np.maximum(np.diagonal(cov).T, 0.0)                              # [N, A]
+        i, j = np.triu_indices(mean.shape[0], 1)
+        denom = np.sqrt(var[i] * var[j])
+        valid = denom > 1e-12
+        return float((cov[i, j][valid] / denom[valid]).mean()) if valid.any() else math.nan
+
     def clear(self) -> None:
         self.__init__()
 
     def state_dict(self) -> dict:
-        return {"count": self.count, "total": torch.as_tensor(self.total), "squares": torch.as_tensor(self.squares)}
+        return {"count": self.count, "total": torch.as_tensor(self.total), "squares": torch.as_tensor(self.squares),
+                "cross": torch.as_tensor(self.cross)}
 
     def load_state_dict(self, s: dict) -> None:
         self.count, self.total, self.squares = s["count"], s["total"].numpy(), s["squares"].numpy()
+        # a checkpoint from before explore/corr: the row it continues has no correlation
+        self.cross = s["cross"].numpy() if "cross" in s else 0.0
 
 
 def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_act: str | None = None) -> GroupedMLP:
@@ -186,7 +223,7 @@ class MADDPG(nn.Module):
 
     def log_columns(self) -> list[str]:
         """The metrics.csv columns of what this learner logs (``update``'s keys, exploration)."""
-        return ["loss/critic", "loss/actor", "q/pred", "q/target", "explore/action_std"]
+        return ["loss/critic", "loss/actor", "q/pred", "q/target", "explore/action_std", "explore/corr"]
 
     # -- critics: Q_i(s, a_1..a_N) (centralised) or Q_i(o_i, a_i) (local) --------------------
     def q(self, critic, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
@@ -208,8 +245,10 @@ class MADDPG(nn.Module):
     # -- acting and exploring ------------------------------------------------------------------
     def start_exploring(self, n_envs: int, rng: np.random.Generator) -> None:
         """The exploration process of ``n_envs`` env copies collecting together: OU noise per
-        agent and action dimension (Sec. 4.2's baselines), drawn from ``rng``."""
-        self.noise = OUNoise((n_envs, self.n_agents, self.act_dim), self.cfg.ou_theta, self.cfg.ou_sigma, rng)
+        agent and action dimension (Sec. 4.2's baselines), drawn from ``rng``, shared across agents by
+        ``ou_corr``."""
+        self.noise = OUNoise((n_envs, self.n_agents, self.act_dim), self.cfg.ou_theta, self.cfg.ou_sigma, rng,
+                             corr=self.cfg.ou_corr)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool = False, latent: str = "sample") -> np.ndarray:

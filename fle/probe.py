@@ -1,0 +1,218 @@
+"""``fle probe``: can an exploration scheme find the reward at all, before any training?
+
+A zero policy or an untrained learner acts under one exploration scheme for E episodes (the
+first episode of each of E env copies, as an evaluation runs them), and the probe reports, per
+episode, the env's own task statistics (Waterworld's joint captures, Turnplate's turns, Two Cars'
+passes, ...), the team's return, and what the exploration looks like in action space:
+
+- ``action_std``: the std over the episode's steps of what exploration adds to the policy's
+  action (``d = a - a_policy``: the clipped OU noise; for FLE the action at the sampled z_g minus
+  the action at z_g = mu), per agent and action dimension, then averaged;
+- ``corr``: the Pearson correlation over the episode's steps of ``d_i`` and ``d_j`` for the same
+  action dimension, averaged over agent pairs i < j and dimensions: 1 when the team moves as one,
+  0 when each agent explores alone.
+
+Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
+``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
+learner of ``--algo`` with its own exploration at initialisation (any ``--set``); ``none``, a zero
+policy without exploration (the floor)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from fle.algos.maddpg import OUNoise
+from fle.config import Config
+from fle.fields import ArgParser, ConfigError, bounded, parse_sets
+from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything
+
+SCHEMES = ("ou", "algo", "none")
+
+
+class PerturbationStats:
+    """Running sums, per env copy, of the exploration's additions ``d`` ``[n_envs, N, A]``: the
+    ``action_std`` and cross-agent ``corr`` of each copy's episode (module docstring)."""
+
+    def __init__(self, n_envs: int, n_agents: int, act_dim: int):
+        self.count = np.zeros(n_envs)
+        self.s1 = np.zeros((n_envs, n_agents, act_dim))
+        self.s2 = np.zeros((n_envs, n_agents, act_dim))
+        self.cross = np.zeros((n_envs, n_agents, n_agents, act_dim))  # sum over steps of d_i * d_j
+
+    def add(self, d: np.ndarray, live: np.ndarray) -> None:
+        d = np.where(live[:, None, None], d, 0.0).astype(np.float64)
+        self.count += live
+        self.s1 += d
+        self.s2 += d * d
+        self.cross += d[:, :, None, :] * d[:, None, :, :]
+
+    def action_std(self) -> np.ndarray:
+        """``[n_envs]``"""
+        n = np.maximum(self.count, 1)[:, None, None]
+        var = self.s2 / n - (self.s1 / n) ** 2
+        return np.sqrt(np.maximum(var, 0.0)).mean((1, 2))
+
+    def corr(self) -> np.ndarray:
+        """``[n_envs]``, NaN for one agent or where no two agents' additions vary."""
+        n_agents = self.s1.shape[1]
+        n = np.maximum(self.count, 1)
+        m = self.s1 / n[:, None, None]                                                 # [n_envs, N, A]
+        cov = self.cross / n[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]  # [n_envs, N, N, A]
+        var = np.diagonal(cov, axis1=1, axis2=2).transpose(0, 2, 1)                    # [n_envs, N, A]
+        denom = np.sqrt(np.maximum(var[:, :, None, :] * var[:, None, :, :], 0.0))
+        iu = np.triu_indices(n_agents, 1)
+        pairs_cov, pairs_denom = cov[:, iu[0], iu[1]], denom[:, iu[0], iu[1]]  # [n_envs, pairs, A]
+        valid = pairs_denom > 1e-12  # a component that does not vary has no correlation
+        r = np.where(valid, pairs_cov / np.where(valid, pairs_denom, 1.0), 0.0)
+        k = valid.sum((1, 2))
+        return np.where(k > 0, r.sum((1, 2)) / np.maximum(k, 1), math.nan)
+
+
+@dataclass
+class ZeroPolicy:
+    """A policy that always outputs 0, explored by OU noise (``ou``) or not at all (``none``):
+    what exploration alone finds."""
+
+    noise: OUNoise | None
+    shape: tuple[int, int]
+
+    def explore(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        base = np.zeros((obs.shape[0], *self.shape), np.float32)
+        if self.noise is None:
+            return base, base
+        return np.clip(base + self.noise.sample(), -1.0, 1.0), base
+
+
+def probe(cfg: Config, scheme: str, episodes: int, seed: int) -> dict:
+    """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``."""
+    if scheme not in SCHEMES:
+        raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
+    rng = seed_everything(seed)
+    env = make_env(cfg, episodes, seed)
+    try:
+        if scheme == "algo":
+            learner = make_learner(cfg, env, resolve_device(cfg.device))
+            learner.start_exploring(episodes, rng)
+
+            @torch.no_grad()
+            def explore(obs):
+                return learner.explore(torch.as_tensor(obs, dtype=torch.float32, device=learner.device))
+        else:
+            noise = OUNoise((episodes, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng,
+                            corr=cfg.ou_corr) if scheme == "ou" else None
+            explore = ZeroPolicy(noise, (env.n_agents, env.act_dim)).explore
+        rows = rollout(env, explore, episodes, seed)
+    finally:
+        env.close()
+    return {"episodes": rows, "summary": summarise(rows)}
+
+
+def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
+    """The first episode of every copy under ``explore(obs) -> (action, policy's action)``."""
+    stats = PerturbationStats(episodes, env.n_agents, env.act_dim)
+    ep_return = np.zeros(episodes)
+    task = {k: np.zeros(episodes) for k in env.episode_stat_names}
+    finished = np.zeros(episodes, bool)
+    obs = env.reset(seed=seed)
+    while not finished.all():
+        act, base = explore(obs)
+        live = ~finished
+        stats.add(np.asarray(act) - np.asarray(base), live)
+        res = env.step(np.ascontiguousarray(act, np.float32))
+        ep_return += np.where(live, res.reward.sum(1), 0.0)
+        done = (res.terminated | res.truncated) & live
+        for k in task:
+            task[k][done] = np.asarray(res.episode_stats[k])[done]
+        finished |= done
+        obs = res.obs
+    std, corr = stats.action_std(), stats.corr()
+    return [{"episode": e, "steps": int(stats.count[e]), "return": float(ep_return[e]),
+             **{k: float(v[e]) for k, v in task.items()},
+             "action_std": float(std[e]), "corr": float(corr[e])} for e in range(episodes)]
+
+
+def summarise(rows: list[dict]) -> dict[str, list[float]]:
+    """Mean and standard error over episodes of every number in ``rows`` (NaNs left out)."""
+    out = {}
+    for key in rows[0]:
+        if key == "episode":
+            continue
+        v = np.array([r[key] for r in rows], float)
+        v = v[~np.isnan(v)]
+        mean = float(v.mean()) if len(v) else math.nan
+        se = float(v.std(ddof=1) / math.sqrt(len(v))) if len(v) > 1 else math.nan
+        out[key] = [mean, se]
+    return out
+
+
+def fmt(x: float) -> str:
+    return "-" if math.isnan(x) else f"{x:.4g}"
+
+
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="fle probe", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("env", help="environment (see `fle list`) or pettingzoo:<module path>")
+    p.add_argument("--agents", type=bounded(int, min=1), default=2, help="number of agents (default 2)")
+    p.add_argument("--explore", default="ou", help=f"scheme: {', '.join(SCHEMES)} (default ou)")
+    p.add_argument("--rho", type=str, help="ou: the noise's correlation across agents in [0, 1] (ou_corr; "
+                   "0 independent, 1 broadcast; default the config's, 0)")
+    p.add_argument("--algo", help="algo: the learner whose exploration at initialisation is probed (default maddpg)")
+    p.add_argument("--episodes", type=bounded(int, min=1), default=16, help="episodes, one per env copy (default 16)")
+    p.add_argument("--seed", type=bounded(int, min=0), default=0, help="seed of the envs, noise and networks (default 0)")
+    p.add_argument("--preset", help="hyperparameter preset (default cpu)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a setting, as in fle train (env.<key> for the env's)")
+    p.add_argument("--summary-only", action="store_true", help="print the summary line alone")
+    p.add_argument("--json", metavar="PATH", help="also write every episode's row and the summary as JSON")
+    return p
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    if args.explore not in SCHEMES:
+        raise ConfigError(f"--explore: got {args.explore!r}, expected one of {', '.join(SCHEMES)}")
+    if args.rho is not None and args.explore != "ou":
+        raise ConfigError(f"--rho sets the OU noise of --explore ou; with --explore {args.explore} use "
+                          "--set ou_corr=R (algo) or nothing (none)")
+    if args.algo is not None and args.explore != "algo":
+        raise ConfigError(f"--algo chooses the learner of --explore algo; --explore {args.explore} probes a zero policy")
+    layer = {"env": args.env, "agents": args.agents, "algo": args.algo or "maddpg", "seed": args.seed}
+    if args.preset:
+        layer["preset"] = args.preset
+    sets = parse_sets(args.set)
+    if args.rho is not None:
+        sets["ou_corr"] = args.rho
+    cfg = make_config(layer, sets)
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
+    result = probe(cfg, args.explore, args.episodes, args.seed)
+    rows = result["episodes"]
+    keys = [k for k in rows[0] if k != "episode"]
+    what = {"ou": f"zero policy + OU (rho {cfg.ou_corr:g})", "none": "zero policy, no exploration",
+            "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
+    print(f"probe: {cfg.env} N={cfg.agents}, {what}, {args.episodes} episodes, seed {args.seed}")
+    if not args.summary_only:
+        print("episode " + " ".join(f"{k:>12s}" for k in keys))
+        for r in rows:
+            print(f"{r['episode']:7d} " + " ".join(f"{fmt(r[k]):>12s}" for k in keys))
+    print("mean ± se: " + ", ".join(f"{k} {fmt(m)} ± {fmt(s)}" for k, (m, s) in result["summary"].items()))
+    if args.json:
+        try:
+            with open(args.json, "w", encoding="utf-8") as fh:
+                json.dump({"env": cfg.env, "agents": cfg.agents, "explore": args.explore, "algo": cfg.algo,
+                           "ou_corr": cfg.ou_corr, "seed": args.seed, **result}, fh, indent=1)
+                fh.write("\n")
+        except OSError as exc:
+            raise ConfigError(f"--json: cannot write '{args.json}': {exc.strerror}") from None
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -39,8 +39,9 @@
 # design becomes `fle`'s default only by issue 28's rule over every part (Waterworld N = 2, 5, 10
 # and Turnplate N = 10), not on one part.
 #
-#   budget       100,000 env steps per run (the issue aims for 500,000; this is what fits one
-#                session of a 2-core machine for the N = 5 part's 35 runs)
+#   budget       60,000 env steps per run (the issue aims for 500,000; this is what fits one
+#                session of a 2-core machine for the N = 5 part's 35 runs: measured, a MADDPG run
+#                of this file made ~260 env steps/s with two runs and other work on 2 cores)
 #   learner      the `cpu` preset's, as in the pilot (configs/sweeps/pilot_2m.yaml)
 algo_defaults: false
 eval_every: 10000
@@ -49,8 +50,9 @@ log_every: 2000
 checkpoint_every: 25000
 
 sweep:
-  - {env: [waterworld], agents: [5], steps: [100000], algo: [maddpg, ps_ddpg, fle]}
-  - {env: [waterworld], agents: [5], steps: [100000], algo: [maddpg], ou_corr: [1.0]}
-  - {env: [waterworld], agents: [5], steps: [100000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
-  - {env: [waterworld], agents: [5], steps: [100000], algo: [fle], mi_coef: [1.0]}
-  - {env: [waterworld], agents: [5], steps: [100000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  # the arms of the planned comparisons first (PS-DDPG shares the first point's folder)
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0]}

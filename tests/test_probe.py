@@ -1,0 +1,259 @@
+"""Issue 28: `fle probe`, the shared OU noise (ou_corr), FLE's latent_skip and explore/corr."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+import fle.probe as probe_mod
+from fle.algos.maddpg import ExploreStats, OUNoise
+from fle.cli import main
+from fle.config import PRESETS, build_config
+from fle.envs.base import StepResult, VecEnv
+from fle.training import make_config
+
+from test_algos import ACT, N, OBS, make  # the tiny learners of the gradient-flow tests
+
+E, NA, A = 6, 3, 2
+LENGTHS = np.array([40, 55, 70, 85, 100, 115])  # copy e's episodes last LENGTHS[e] steps
+
+
+class ScriptedEnv(VecEnv):
+    """Every agent is rewarded 1 per step; each copy's episodes have their own length; the one
+    episode statistic is the env's own tally of sum_t mean|a_t|, for the probe to pass through."""
+
+    n_envs, n_agents, obs_dim, act_dim = E, NA, 4, A
+    episode_stat_names = ("moved",)
+
+    def __init__(self):
+        self.k = np.zeros(E, int)
+        self.moved = np.zeros(E)
+        self.actions = []
+
+    def obs(self):
+        return np.tile(self.k[:, None, None] / 100.0, (1, NA, 4)).astype(np.float32)
+
+    def reset(self, seed=None):
+        self.k[:], self.moved[:] = 0, 0.0
+        return self.obs()
+
+    def step(self, actions):
+        self.actions.append(np.array(actions, copy=True))
+        self.k += 1
+        self.moved += np.abs(actions).mean((1, 2))
+        done = self.k == LENGTHS
+        stats = {"moved": self.moved.copy()}
+        self.k[done], self.moved[done] = 0, 0.0
+        return StepResult(self.obs(), np.ones((E, NA), np.float32), np.zeros(E, bool), done, self.obs(), stats)
+
+
+def run_probe(monkeypatch, scheme, algo="maddpg", **sets):
+    env = ScriptedEnv()
+    monkeypatch.setattr(probe_mod, "make_env", lambda *a, **k: env)
+    cfg = make_config({"env": "turnplate", "agents": NA, "algo": algo, "actor_hidden": [8], "critic_hidden": [8],
+                       "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 3,
+                       "local_latent_dim": 3, **sets})
+    return probe_mod.probe(cfg, scheme, E, seed=5), np.stack(env.actions)
+
+
+def first_episodes(actions):
+    """Per copy, the actions of its first episode ``[T_e, N, A]``."""
+    return [actions[:LENGTHS[e], e] for e in range(E)]
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5, 1.0])
+def test_probe_statistics_are_those_of_the_actions_the_env_received(monkeypatch, rho):
+    """A zero policy: what the env receives is all exploration. Every per-episode number is
+    recomputed here from the recorded actions of each copy's first episode alone."""
+    result, actions = run_probe(monkeypatch, "ou", ou_corr=rho)
+    for e, (row, a) in enumerate(zip(result["episodes"], first_episodes(actions))):
+        assert row["steps"] == LENGTHS[e]
+        assert row["return"] == NA * LENGTHS[e]
+        assert row["moved"] == pytest.approx(np.abs(a).mean((1, 2)).sum())
+        assert row["action_std"] == pytest.approx(a.std(0).mean())
+        pairs = [np.corrcoef(a[:, i, k], a[:, j, k])[0, 1] for i in range(NA) for j in range(i + 1, NA)
+                 for k in range(A)]
+        assert row["corr"] == pytest.approx(np.mean(pairs), abs=1e-9)
+    corr = result["summary"]["corr"][0]
+    if rho == 1.0:
+        assert corr == pytest.approx(1.0)
+    assert abs(corr - rho) < 0.25  # short episodes: the sample correlation wanders
+
+
+def test_probe_without_exploration_adds_nothing(monkeypatch):
+    result, actions = run_probe(monkeypatch, "none")
+    assert not actions.any()
+    assert all(r["action_std"] == 0 and math.isnan(r["corr"]) for r in result["episodes"])
+
+
+def test_probe_of_a_learner_measures_what_its_exploration_adds(monkeypatch):
+    """An untrained MADDPG actor acts; the probe's std is that of the OU noise alone (the
+    action minus the actor's), not of the action."""
+    result, actions = run_probe(monkeypatch, "algo", algo="maddpg")
+    assert np.abs(actions).mean() > 0
+    assert 0.2 < result["summary"]["action_std"][0] < 0.45  # OU(0.15, 0.2) tends to a std of 0.38
+
+
+def test_paper_fle_explores_little_and_alone_the_latent_skip_widely_and_together(monkeypatch):
+    """The wall of issue 28 at initialisation: z_g through N independent decoders moves the
+    actions a little and independently; with latent_skip every agent's action moves with z_g."""
+    paper, _ = run_probe(monkeypatch, "algo", algo="fle")
+    skip, _ = run_probe(monkeypatch, "algo", algo="fle", latent_skip=0.5, out_init=0.003)
+    assert abs(paper["summary"]["corr"][0]) < 0.3 and paper["summary"]["action_std"][0] < 0.15
+    assert skip["summary"]["corr"][0] > 0.95 and skip["summary"]["action_std"][0] > 0.3
+
+
+def test_fle_probe_on_built_in_and_pettingzoo_envs(capsys, tmp_path):
+    out = tmp_path / "p.json"
+    assert main(["probe", "two_cars", "--agents", "2", "--explore", "ou", "--rho", "1", "--episodes", "3",
+                 "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "passed" in text and "corr" in text and text.count("\n") == 1 + 1 + 3 + 1  # title, header, 3 rows, summary
+    data = json.loads(out.read_text())
+    assert len(data["episodes"]) == 3 and data["summary"]["corr"][0] == pytest.approx(1.0)
+    for env, n in (("waterworld", 2), ("turnplate", 3), ("multiwalker", 2)):
+        extra = ["--set", "env.max_cycles=30"] if env == "multiwalker" else []
+        assert main(["probe", env, "--agents", str(n), "--explore", "algo", "--algo", "fle", "--episodes", "2",
+                     "--summary-only", *extra]) == 0
+        assert "action_std" in capsys.readouterr().out
+    pytest.importorskip("mpe2")
+    assert main(["probe", "pettingzoo:mpe2.simple_spread_v4", "--agents", "3", "--episodes", "2", "--summary-only",
+                 "--set", "env.continuous_actions=true", "--set", "env.max_cycles=20"]) == 0
+    assert "return" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["probe", "waterworld", "--explore", "bogus"], "--explore"),
+    (["probe", "waterworld", "--rho", "2"], "ou_corr"),
+    (["probe", "waterworld", "--explore", "algo", "--rho", "1"], "--rho"),
+    (["probe", "waterworld", "--algo", "fle"], "--algo"),
+    (["probe", "watrworld"], "unknown env"),
+    (["probe", "waterworld", "--episodes", "0"], "--episodes"),
+    (["probe", "waterworld", "--episodes", "1", "--json", "/nonexistent/dir/p.json"], "--json"),
+])
+def test_probe_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+# -- shared OU noise ----------------------------------------------------------------------------
+def test_shared_ou_has_the_stated_correlation_and_each_agents_marginal():
+    theta, sigma = 0.15, 0.2
+    noise = OUNoise((4000, 4, 2), theta, sigma, np.random.default_rng(0), corr=0.6)
+    for _ in range(60):  # past the start: std within 1e-3 of the stationary one
+        x = noise.sample()
+    stationary = sigma / math.sqrt(1 - (1 - theta) ** 2)
+    assert x.std() == pytest.approx(stationary, rel=0.03)
+    r = np.mean([np.corrcoef(x[:, i, k], x[:, j, k])[0, 1] for i in range(4) for j in range(i + 1, 4)
+                 for k in range(2)])
+    assert r == pytest.approx(0.6, abs=0.03)
+
+
+def test_independent_ou_draws_exactly_as_before_and_broadcast_is_one_process():
+    rng_a, rng_b = np.random.default_rng(3), np.random.default_rng(3)
+    noise, x = OUNoise((2, 3, 2), 0.15, 0.2, rng_a), np.zeros((2, 3, 2), np.float32)
+    for _ in range(5):
+        x += -0.15 * x + 0.2 * rng_b.standard_normal(x.shape, np.float32)
+        assert np.array_equal(noise.sample(), x)
+    team = OUNoise((2, 3, 2), 0.15, 0.2, np.random.default_rng(3), corr=1.0)
+    for _ in range(5):
+        s = team.sample()
+        assert np.array_equal(s, np.broadcast_to(s[:, :1], s.shape)) and s.any()
+    restarted = OUNoise((2, 3, 2), 0.15, 0.2, np.random.default_rng(9), corr=1.0)
+    restarted.sample()
+    restarted.reset(np.array([True, False]))
+    assert not restarted.shared[0].any() and restarted.shared[1].any()
+    assert not restarted.x[0].any() and restarted.x[1].any()
+
+
+def test_shared_ou_state_round_trips():
+    a = OUNoise((2, 3, 2), 0.15, 0.2, np.random.default_rng(1), corr=0.5)
+    a.sample()
+    b = OUNoise((2, 3, 2), 0.15, 0.2, np.random.default_rng(1), corr=0.5)
+    b.load_state_dict(a.state_dict())
+    assert np.array_equal(a.x, b.x) and np.array_equal(a.shared, b.shared)
+
+
+def test_ou_corr_is_a_setting_off_in_the_paper_preset_and_reaches_the_learners_noise():
+    assert build_config({}).ou_corr == 0.0 and PRESETS["paper"]["ou_corr"] == 0.0
+    for algo in ("maddpg", "ps_ddpg"):
+        learner = make(algo, ou_corr=0.5)
+        learner.start_exploring(2, np.random.default_rng(0))
+        assert learner.noise.corr == 0.5 and learner.noise.shared is not None
+
+
+# -- latent_skip --------------------------------------------------------------------------------
+def test_latent_skip_starts_every_agent_on_one_map_of_the_stated_norm():
+    learner = make("fle", latent_skip=0.5)
+    w = learner.actor.decoder.skip.weights[0]  # [N, latent_dim, act_dim]
+    assert torch.equal(w, w[:1].expand_as(w))
+    assert torch.allclose(w[0].norm(dim=0), torch.full((ACT,), 0.5))
+    assert not learner.actor.decoder.skip.biases[0].any()
+    assert make("fle").actor.decoder.skip is None and PRESETS["paper"]["latent_skip"] == 0.0
+
+
+def test_latent_skip_adds_its_map_of_z_g_before_the_tanh_in_both_passes():
+    learner = make("fle", latent_skip=0.5)
+    dec = learner.actor.decoder
+    obs, z_g = torch.randn(4, N, OBS), torch.randn(4, 1, 3).expand(-1, N, -1)
+    z_i = dec.local(torch.cat([obs, z_g], -1))
+    _, pre = dec.head(torch.cat([obs, z_i], -1), preact=True)
+    w = dec.skip.weights[0]
+    expected = torch.tanh(pre + torch.einsum("bnl,nla->bna", z_g, w))
+    act, pre_out = dec(obs, z_g, preact=True)
+    assert torch.allclose(act, expected, atol=1e-6) and torch.allclose(torch.tanh(pre_out), act)
+    for i in range(N):
+        assert torch.allclose(dec.agent_forward(i, obs[:, i], z_g[:, i]), act[:, i], atol=1e-6)
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_latent_skip_is_trained_with_the_decoders(agent_updates):
+    from test_latent import batch
+
+    learner = make("fle", latent_skip=0.5, agent_updates=agent_updates)
+    before = learner.actor.decoder.skip.flat.detach().clone()
+    rows = N * 8 if agent_updates == "sequential" else 8
+    learner.update(batch(rows=rows))
+    after = learner.actor.decoder.skip.flat.detach()
+    assert not torch.equal(before, after)
+    w = learner.actor.decoder.skip.split(after)[0][0]
+    assert not torch.equal(w[0], w[1])  # each agent's own gradient: the maps part
+
+
+# -- explore/corr -------------------------------------------------------------------------------
+def test_explore_corr_is_the_mean_pairwise_correlation_per_dimension():
+    rng = np.random.default_rng(0)
+    d = rng.standard_normal((50, 3, 2))
+    d[:, 1] = 0.5 * d[:, 0] + d[:, 1]
+    stats = ExploreStats()
+    stats.add(d[:20])
+    stats.add(d[20:])
+    pairs = [np.corrcoef(d[:, i, k], d[:, j, k])[0, 1] for i in range(3) for j in range(i + 1, 3) for k in range(2)]
+    assert stats.corr() == pytest.approx(np.mean(pairs))
+    same = ExploreStats()
+    same.add(np.repeat(d[:, :1], 3, axis=1))
+    assert same.corr() == pytest.approx(1.0)
+    one = ExploreStats()
+    one.add(d[:, :1])
+    assert math.isnan(one.corr()) and math.isnan(ExploreStats().corr())
+
+
+def test_a_checkpoint_from_before_a_new_setting_resumes(tmp_path):
+    """A run whose checkpoint predates ou_corr and latent_skip (and explore/corr's sums) resumes:
+    the missing settings ran at their defaults."""
+    from conftest import TINY
+    from fle.runs import load_checkpoint, save_checkpoint
+
+    out = tmp_path / "run"
+    assert main(["train", "--env", "turnplate", "--agents", "2", "--algo", "maddpg", "--steps", "100",
+                 "--out", str(out), *TINY]) == 0
+    path = out / "checkpoints" / "latest.pt"
+    state = load_checkpoint(path)
+    for key in ("ou_corr", "latent_skip"):
+        del state["config"][key]
+    del state["loop"]["explore"]["cross"]
+    save_checkpoint(path, state)
+    assert main(["train", "--resume", str(out), "--steps", "200", "--no-progress"]) == 0

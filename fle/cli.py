@@ -19,16 +19,33 @@ EXIT_FAULT = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 
+def field_default(f: dataclasses.Field):
+    return f.default if f.default is not dataclasses.MISSING else f.default_factory()
+
+
+def default(name: str):
+    """A Config field's default: the help texts quote the field instead of repeating its value."""
+    return field_default(next(f for f in dataclasses.fields(Config) if f.name == name))
+
+
+def either(names) -> str:
+    """``a, b or c``."""
+    names = list(names)
+    return ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else "".join(names)
+
+
 def field_help() -> str:
     lines = ["settings (YAML keys and --set KEY=VALUE):"]
     for f in dataclasses.fields(Config):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        lines.append(f"  {f.name} (default {default!r}): {f.metadata['doc']}")
+        lines.append(f"  {f.name} (default {field_default(f)!r}): {f.metadata['doc']}")
     lines.append("  env.<key>: a setting of the environment (see `fle list --env NAME`)")
     return "\n".join(lines)
 
 
 def build_parser() -> ArgParser:
+    from fle.algos import algo_names
+    from fle.envs.registry import env_names
+
     more = "\n".join(f"  {name:10s}{what}" for name, (_, what) in PASSTHROUGH.items())
     p = ArgParser(prog="fle", description="Feudal Latent-space Exploration for multi-agent RL.",
                   epilog=f"commands that parse their own arguments (fle COMMAND --help):\n{more}",
@@ -38,15 +55,18 @@ def build_parser() -> ArgParser:
 
     t = sub.add_parser("train", help="train a run", epilog=field_help(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    t.add_argument("--env", help="environment: multiwalker, waterworld, turnplate, two_cars (see `fle list`) "
-                   "or pettingzoo:<module path> (default multiwalker)")
-    t.add_argument("--agents", type=str, help="number of agents (default 2); each env's range: `fle list`")
-    t.add_argument("--algo", help="fle, fle_indep, maddpg or ps_ddpg (default fle)")
-    t.add_argument("--preset", help="hyperparameter preset: cpu (default) or paper")
-    t.add_argument("--steps", type=str, help="env steps to train for (default: the preset's)")
-    t.add_argument("--seed", type=str, help="seed of every random generator (default 0)")
+    preset_steps = "".join(f"; the {name} preset's {layer['steps']}" for name, layer in PRESETS.items()
+                           if "steps" in layer)
+    t.add_argument("--env", help=f"environment: {', '.join(env_names())} (see `fle list`) "
+                   f"or pettingzoo:<module path> (default {default('env')})")
+    t.add_argument("--agents", type=str, help=f"number of agents (default {default('agents')}); "
+                   "each env's range: `fle list`")
+    t.add_argument("--algo", help=f"{either(algo_names())} (default {default('algo')})")
+    t.add_argument("--preset", help=f"hyperparameter preset: {either(PRESETS)} (default {default('preset')})")
+    t.add_argument("--steps", type=str, help=f"env steps to train for (default {default('steps')}{preset_steps})")
+    t.add_argument("--seed", type=str, help=f"seed of every random generator (default {default('seed')})")
     t.add_argument("--out", help="run folder (default runs/<env>-<algo>-n<agents>-s<seed>)")
-    t.add_argument("--device", help="auto (default), cpu, cuda or cuda:N")
+    t.add_argument("--device", help=f"auto, cpu, cuda or cuda:N (default {default('device')})")
     t.add_argument("--config", help="YAML file of settings")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting")
     t.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR")

@@ -200,3 +200,14 @@ def test_real_process_prints_no_traceback(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
+
+
+def test_train_help_states_the_config_defaults(capsys):
+    from fle.config import Config
+
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines anywhere
+    for flag in ("env", "agents", "algo", "preset", "steps", "seed", "device"):
+        assert f"(default {getattr(Config, flag)}" in text, flag
+    assert "default multiwalker" not in text and "(default fle)" not in text

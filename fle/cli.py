@@ -126,6 +126,12 @@ def cmd_train(args) -> int:
                               "and --no-progress may be given")
         extra = {"steps": args.steps} if args.steps is not None else {}
         cfg = make_config(saved, extra, {"progress": False} if args.no_progress else {})
+        status = run.status()
+        if status.get("status") == "complete" and cfg.steps <= status.get("env_steps", 0):
+            # nothing to train: leave every file as it is (a resume rewrites run.json and latest.pt)
+            print(f"'{run.path}' is already complete at {status['env_steps']} env steps; "
+                  f"pass --steps above {status['env_steps']} to extend it")
+            return 0
         if not run.latest.exists():
             raise RunError(f"'{run.path}' has no checkpoint to resume from")
         write_config(run, cfg)

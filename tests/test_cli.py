@@ -211,3 +211,19 @@ def test_train_help_states_the_config_defaults(capsys):
     for flag in ("env", "agents", "algo", "preset", "steps", "seed", "device"):
         assert f"(default {getattr(Config, flag)}" in text, flag
     assert "default multiwalker" not in text and "(default fle)" not in text
+
+
+def folder_state(out):
+    return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("steps", [[], ["--steps", "40"], ["--steps", "20"]])
+def test_resuming_a_complete_run_says_so_and_touches_nothing(tmp_path, capsys, steps):
+    rc, out = train(tmp_path, "two_cars", "maddpg", steps=40)
+    assert rc == 0
+    before = folder_state(out)
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--no-progress", *steps]) == 0
+    printed = capsys.readouterr()
+    assert printed.out.strip() == f"'{out}' is already complete at 40 env steps; pass --steps above 40 to extend it"
+    assert printed.err == "" and folder_state(out) == before

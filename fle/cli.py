@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from fle.config import PRESETS, Config, check_file_layer, load_yaml, to_dict
-from fle.fields import ArgParser, ConfigError, bounded, parse_sets
+from fle.fields import ArgParser, ConfigError, bounded, did_you_mean, parse_sets
 
 EXIT_BAD_INPUT = 2
 EXIT_FAULT = 1
@@ -95,6 +95,7 @@ def build_parser() -> ArgParser:
 
     ls = sub.add_parser("list", help="registered environments, algorithms and presets")
     ls.add_argument("--env", help="also list this environment's settings")
+    p.commands = [*sub.choices, *PASSTHROUGH]  # every command, for the messages that name them
     return p
 
 
@@ -324,12 +325,16 @@ def main(argv: list[str] | None = None) -> int:
         argv = sys.argv[1:] if argv is None else list(argv)
         if argv and argv[0] in PASSTHROUGH:  # these parse their own arguments, --help included
             return importlib.import_module(PASSTHROUGH[argv[0]][0]).main(argv[1:])
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        command = next((a for a in argv if not a.startswith("-")), None)  # fle's own options take no value
+        if command is not None and command not in parser.commands:
+            raise ConfigError(f"fle: unknown command {command!r}{did_you_mean(command, parser.commands)}: "
+                              f"choose one of {either(parser.commands)} (fle --help)")
+        args = parser.parse_args(argv)
         if args.version:
             return print_version()
         if args.command is None:
-            raise ConfigError("fle: choose a command: train, eval, render, list, bench, sweep, report or inspect "
-                              "(fle --help)")
+            raise ConfigError(f"fle: choose a command: {either(parser.commands)} (fle --help)")
         return {"train": cmd_train, "eval": cmd_eval, "render": cmd_render, "list": cmd_list}[args.command](args)
     except (ConfigError, EnvError, RunError, DependencyError) as exc:
         print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)

@@ -227,3 +227,16 @@ def test_resuming_a_complete_run_says_so_and_touches_nothing(tmp_path, capsys, s
     printed = capsys.readouterr()
     assert printed.out.strip() == f"'{out}' is already complete at 40 env steps; pass --steps above 40 to extend it"
     assert printed.err == "" and folder_state(out) == before
+
+
+@pytest.mark.parametrize("argv", [["trian"], ["reprot", "runs"], []])
+def test_a_mistyped_or_missing_command_names_every_command(capsys, argv):
+    from fle.cli import PASSTHROUGH
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1, err
+    for command in ["train", "eval", "render", "list", *PASSTHROUGH]:
+        assert command in err, command
+    if argv:
+        assert f"unknown command '{argv[0]}'" in err and "did you mean" in err

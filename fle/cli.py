@@ -42,6 +42,9 @@ def field_help() -> str:
     return "\n".join(lines)
 
 
+LATENT_HELP = "FLE: sample z_g (default: the run's eval_latent) or z_g = mu; only for runs with a latent"
+
+
 def build_parser() -> ArgParser:
     from fle.algos import algo_names
     from fle.envs.registry import env_names
@@ -77,7 +80,7 @@ def build_parser() -> ArgParser:
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=bounded(int, min=1), default=20)
     e.add_argument("--seed", type=bounded(int, min=0), default=12345)
-    e.add_argument("--latent", choices=["sample", "mean"], help="FLE: sample z_g (default: the run's eval_latent) or z_g = mu")
+    e.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
     e.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
 
     r = sub.add_parser("render", help="a video (GIF or MP4) of a run's trained team")
@@ -86,7 +89,7 @@ def build_parser() -> ArgParser:
     r.add_argument("--episodes", type=bounded(int, min=1), default=1, help="episodes, one after the other (default 1)")
     r.add_argument("--seed", type=bounded(int, min=0), default=0, help="env seed of the first episode (then K+1, ...) and "
                    "seed of the latent samples (default 0)")
-    r.add_argument("--latent", choices=["sample", "mean"], help="FLE: sample z_g (default: the run's eval_latent) or z_g = mu")
+    r.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
     r.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
     r.add_argument("--samples", type=bounded(int, min=1), default=1, help="FLE: S latent samples of the same start, side by "
                    "side in one frame (default 1)")
@@ -216,12 +219,15 @@ def check_writable(out: Path) -> None:
 def cmd_eval(args) -> int:
     import torch
 
+    from fle.algos import require_latent
     from fle.runs import RunFolder, atomic_write_text, load_checkpoint
     from fle.training import evaluate, make_config, make_env, make_learner, resolve_device
 
     episodes, seed = args.episodes, args.seed
     run = RunFolder(args.run_dir)
     cfg = make_config(run.read_config())
+    if args.latent:
+        require_latent(cfg.algo, "--latent")
     path = run.best if args.checkpoint == "best" else run.latest
     state = load_checkpoint(path)
     env = make_env(cfg, 1, seed)

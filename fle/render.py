@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fle.algos.fle import FLE
+from fle.algos import latent_algos, require_latent
 from fle.fields import ConfigError
 from fle.envs.registry import get_env_spec
 from fle.figures import load_run
@@ -120,9 +120,11 @@ def render(run_dir: str, out: str, episodes: int = 1, seed: int = 0, latent: str
     path = check_out(out)
     imageio = require_encoder(path)
     loaded = load_run(run_dir, checkpoint)
-    if samples > 1 and not isinstance(loaded.learner, FLE):
+    if samples > 1 and loaded.cfg.algo not in latent_algos():
         raise ConfigError(f"--samples: {loaded.cfg.algo} acts deterministically at evaluation, so its samples "
-                          "would be identical; side-by-side latent samples need an fle or fle_indep run")
+                          f"would be identical; side-by-side latent samples need an {' or '.join(latent_algos())} run")
+    if latent:
+        require_latent(loaded.cfg.algo, "--latent")
     cfg = rendering_config(loaded.cfg)
     latent = latent or cfg.eval_latent
     envs = [make_env(cfg, 1, seed) for _ in range(samples)]

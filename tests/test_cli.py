@@ -240,3 +240,14 @@ def test_a_mistyped_or_missing_command_names_every_command(capsys, argv):
         assert command in err, command
     if argv:
         assert f"unknown command '{argv[0]}'" in err and "did you mean" in err
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg"])
+def test_eval_latent_on_a_run_without_a_latent_is_bad_input(tmp_path, capsys, algo):
+    _, out = train(tmp_path, "two_cars", algo, steps=40)
+    capsys.readouterr()
+    assert main(["eval", str(out), "--episodes", "1", "--latent", "mean"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"error: --latent: this run's algorithm, {algo}, has no latent z_g; --latent applies only "
+                   "to fle and fle_indep runs")
+    assert not (out / "eval.json").exists()

@@ -137,6 +137,8 @@ def test_bad_inputs_are_one_line(runs, tmp_path, capsys):
     bad_input(capsys, [run, "--out", str(tmp_path / "v.gif"), "--samples", "two"], "--samples")
     bad_input(capsys, [str(runs["waterworld_maddpg"]), "--out", str(tmp_path / "v.gif"), "--samples", "2"],
               "acts deterministically")
+    bad_input(capsys, [str(runs["waterworld_maddpg"]), "--out", str(tmp_path / "v.gif"), "--latent", "mean"],
+              "error: --latent: this run's algorithm, maddpg, has no latent z_g; --latent applies only to fle")
     assert not (tmp_path / "v.gif").exists()
 
 

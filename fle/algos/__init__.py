@@ -8,6 +8,7 @@ from typing import Any
 from fle.algos.fle import FLE, FLEIndependent
 from fle.algos.maddpg import MADDPG, PSDDPG
 from fle.config import Config
+from fle.fields import ConfigError
 
 
 @dataclass(frozen=True)
@@ -42,6 +43,20 @@ def register_algo(spec: AlgoSpec) -> AlgoSpec:
 
 def algo_names() -> list[str]:
     return list(ALGOS)
+
+
+def latent_algos() -> list[str]:
+    """The algorithms whose policies act through a latent z_g (FLE and its variants): the runs
+    that ``--latent`` of ``fle eval`` and ``fle render`` applies to."""
+    return [name for name, spec in ALGOS.items() if issubclass(spec.cls, FLE)]
+
+
+def require_latent(algo: str, flag: str) -> None:
+    """``flag`` chooses how a run uses its latent: for an algorithm without one it is bad input,
+    not an option silently ignored."""
+    if algo not in latent_algos():
+        raise ConfigError(f"{flag}: this run's algorithm, {algo}, has no latent z_g; {flag} applies only to "
+                          f"{' and '.join(latent_algos())} runs")
 
 
 def defaults_of(name: str) -> dict[str, Any]:

@@ -343,7 +343,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError(f"fle: choose a command: {either(parser.commands)} (fle --help)")
         return {"train": cmd_train, "eval": cmd_eval, "render": cmd_render, "list": cmd_list}[args.command](args)
     except (ConfigError, EnvError, RunError, DependencyError) as exc:
-        print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)
+        print(one_line(f"error: {exc}"), file=sys.stderr)
         return EXIT_BAD_INPUT
     except NumericalFault as exc:
         print(f"error: {exc}; the run stopped, its last checkpoint is intact", file=sys.stderr)

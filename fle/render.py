@@ -30,7 +30,7 @@ from fle.envs.registry import get_env_spec
 from fle.figures import load_run
 from fle.runs import RunError
 from fle.training import make_env
-from fle.versions import DependencyError
+from fle.versions import missing_extra
 
 FORMATS = (".gif", ".mp4")
 
@@ -50,15 +50,14 @@ def require_encoder(path: Path):
     try:
         import imageio
     except ImportError:
-        raise DependencyError("fle render needs imageio, which is not installed: pip install 'fle[render]'") from None
+        raise missing_extra("imageio", "render", "fle render") from None
     if path.suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg
 
             imageio_ffmpeg.get_ffmpeg_exe()
         except (ImportError, RuntimeError):
-            raise DependencyError("fle render to .mp4 needs imageio-ffmpeg, which is not installed: "
-                                  "pip install 'fle[render]'") from None
+            raise missing_extra("imageio-ffmpeg", "render", "fle render to .mp4") from None
     return imageio
 
 

@@ -56,6 +56,12 @@ def require(package: str, why: str, extra: str = "") -> str:
     return have
 
 
+def missing_extra(package: str, extra: str, why: str) -> DependencyError:
+    """A library of one of fle's optional extras that is not installed: the error names it and the
+    extra's install command from a clone, the README's."""
+    return DependencyError(f"{why} needs {package}, which is not installed: pip install -e '.[{extra}]'")
+
+
 def versions(env_release: str | None = None) -> dict[str, str]:
     """The fle, torch, PettingZoo, Gymnasium and NumPy releases installed, and the release of the
     run's environment where it names one (``EnvSpec.release``: Multi-Walker v9 or v10)."""

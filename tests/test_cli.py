@@ -154,7 +154,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     argv = ["train", "--env", "multiwalker", "--agents", "2", "--algo", "fle", "--out", str(out), *args]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and message in err, err
+    assert len(err.splitlines()) == 1 and err.startswith("error: ") and message in err, err
     assert not out.exists()
 
 
@@ -235,7 +235,7 @@ def test_a_mistyped_or_missing_command_names_every_command(capsys, argv):
 
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1, err
+    assert len(err.splitlines()) == 1 and err.startswith("error: fle: "), err
     for command in ["train", "eval", "render", "list", *PASSTHROUGH]:
         assert command in err, command
     if argv:
@@ -251,3 +251,13 @@ def test_eval_latent_on_a_run_without_a_latent_is_bad_input(tmp_path, capsys, al
     assert err == (f"error: --latent: this run's algorithm, {algo}, has no latent z_g; --latent applies only "
                    "to fle and fle_indep runs")
     assert not (out / "eval.json").exists()
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["eval"], "fle eval: the following arguments are required: run_dir"),
+    (["train", "--bogus"], "fle: unrecognized arguments: --bogus"),
+    (["render", "run", "--out", "v.gif", "--samples", "0"], "fle render: argument --samples: got 0, must be >= 1"),
+])
+def test_argument_errors_start_with_error_too(capsys, argv, message):
+    assert main(argv) == 2
+    assert capsys.readouterr().err.strip() == f"error: {message}"

@@ -125,7 +125,7 @@ def test_every_registered_env_draws_a_frame(env):
 def bad_input(capsys, argv, message):
     rc = main(["render", *argv])
     err = capsys.readouterr().err.strip()
-    assert rc == 2 and len(err.splitlines()) == 1 and message in err, err
+    assert rc == 2 and len(err.splitlines()) == 1 and err.startswith("error: ") and message in err, err
 
 
 def test_bad_inputs_are_one_line(runs, tmp_path, capsys):
@@ -150,10 +150,11 @@ def test_env_that_cannot_render_is_one_line(runs, tmp_path, capsys, monkeypatch)
     assert not (tmp_path / "v.gif").exists()
 
 
-@pytest.mark.parametrize("module", ["imageio", "imageio_ffmpeg"])
-def test_missing_encoder_names_the_extra(runs, tmp_path, capsys, monkeypatch, module):
+@pytest.mark.parametrize("module,package", [("imageio", "imageio"), ("imageio_ffmpeg", "imageio-ffmpeg")])
+def test_missing_encoder_names_the_extra(runs, tmp_path, capsys, monkeypatch, module, package):
     monkeypatch.setitem(sys.modules, module, None)  # import fails
-    bad_input(capsys, [str(runs["waterworld"]), "--out", str(tmp_path / "v.mp4")], "pip install 'fle[render]'")
+    bad_input(capsys, [str(runs["waterworld"]), "--out", str(tmp_path / "v.mp4")],
+              f"needs {package}, which is not installed: pip install -e '.[render]'")  # the README's command
 
 
 def test_ctrl_c_leaves_no_half_video(runs, tmp_path, capsys, monkeypatch):

@@ -364,9 +364,16 @@ def make_progress(cfg: Config, counters: Counters):
 
 
 def format_postfix(row: dict) -> str:
+    """The bar's text: the mean return of the episodes finished since the last metrics row (or why
+    there is none: an episode longer than log_every ends in a later row) and the evaluation."""
     ret = row.get("train/episode_return", math.nan)
     ev = row.get("eval/return_mean", math.nan)
-    parts = [f"return {ret:.1f}" if not math.isnan(ret) else "return -"]
+    if not math.isnan(ret):
+        parts = [f"return {ret:.1f}"]
+    elif row.get("episodes", 0) == 0:
+        parts = ["return: no episode finished yet"]
+    else:
+        parts = ["return: no episode finished since the last row"]
     if not math.isnan(ev):
         parts.append(f"eval {ev:.1f}")
     return ", ".join(parts)

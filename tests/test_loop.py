@@ -196,3 +196,13 @@ def test_logged_returns_episodes_and_reward_scale(monkeypatch):
     assert row["train/episode_return"] == pytest.approx(np.mean(returns), rel=1e-6)
     # the reward normaliser has seen every reward once (Sec. 4.2)
     assert loop.learner.reward_std.std == pytest.approx(np.std(np.stack(rewards)), rel=1e-4)
+
+
+def test_progress_bar_says_why_it_shows_no_return():
+    nan = float("nan")
+    row = {"episodes": 0, "train/episode_return": nan, "eval/return_mean": nan}
+    assert training.format_postfix(row) == "return: no episode finished yet"
+    row = {"episodes": 3, "train/episode_return": nan, "eval/return_mean": -1.34}
+    assert training.format_postfix(row) == "return: no episode finished since the last row, eval -1.3"
+    row = {"episodes": 4, "train/episode_return": 2.04, "eval/return_mean": nan}
+    assert training.format_postfix(row) == "return 2.0"

@@ -12,23 +12,43 @@ import sys
 from pathlib import Path
 
 from fle.config import PRESETS, Config, check_file_layer, load_yaml, to_dict
-from fle.fields import ArgParser, ConfigError, bounded, parse_sets
+from fle.fields import ArgParser, ConfigError, bounded, did_you_mean, parse_sets
 
 EXIT_BAD_INPUT = 2
 EXIT_FAULT = 1
 EXIT_INTERRUPTED = 130  # 128 + SIGINT
 
 
+def field_default(f: dataclasses.Field):
+    return f.default if f.default is not dataclasses.MISSING else f.default_factory()
+
+
+def default(name: str):
+    """A Config field's default: the help texts quote the field instead of repeating its value."""
+    return field_default(next(f for f in dataclasses.fields(Config) if f.name == name))
+
+
+def either(names) -> str:
+    """``a, b or c``."""
+    names = list(names)
+    return ", ".join(names[:-1]) + f" or {names[-1]}" if len(names) > 1 else "".join(names)
+
+
 def field_help() -> str:
     lines = ["settings (YAML keys and --set KEY=VALUE):"]
     for f in dataclasses.fields(Config):
-        default = f.default if f.default is not dataclasses.MISSING else f.default_factory()
-        lines.append(f"  {f.name} (default {default!r}): {f.metadata['doc']}")
+        lines.append(f"  {f.name} (default {field_default(f)!r}): {f.metadata['doc']}")
     lines.append("  env.<key>: a setting of the environment (see `fle list --env NAME`)")
     return "\n".join(lines)
 
 
+LATENT_HELP = "FLE: sample z_g (default: the run's eval_latent) or z_g = mu; only for runs with a latent"
+
+
 def build_parser() -> ArgParser:
+    from fle.algos import algo_names
+    from fle.envs.registry import env_names
+
     more = "\n".join(f"  {name:10s}{what}" for name, (_, what) in PASSTHROUGH.items())
     p = ArgParser(prog="fle", description="Feudal Latent-space Exploration for multi-agent RL.",
                   epilog=f"commands that parse their own arguments (fle COMMAND --help):\n{more}",
@@ -38,15 +58,18 @@ def build_parser() -> ArgParser:
 
     t = sub.add_parser("train", help="train a run", epilog=field_help(),
                        formatter_class=argparse.RawDescriptionHelpFormatter)
-    t.add_argument("--env", help="environment: multiwalker, waterworld, turnplate, two_cars (see `fle list`) "
-                   "or pettingzoo:<module path> (default multiwalker)")
-    t.add_argument("--agents", type=str, help="number of agents (default 2); each env's range: `fle list`")
-    t.add_argument("--algo", help="fle, fle_indep, maddpg or ps_ddpg (default fle)")
-    t.add_argument("--preset", help="hyperparameter preset: cpu (default) or paper")
-    t.add_argument("--steps", type=str, help="env steps to train for (default: the preset's)")
-    t.add_argument("--seed", type=str, help="seed of every random generator (default 0)")
+    preset_steps = "".join(f"; the {name} preset's {layer['steps']}" for name, layer in PRESETS.items()
+                           if "steps" in layer)
+    t.add_argument("--env", help=f"environment: {', '.join(env_names())} (see `fle list`) "
+                   f"or pettingzoo:<module path> (default {default('env')})")
+    t.add_argument("--agents", type=str, help=f"number of agents (default {default('agents')}); "
+                   "each env's range: `fle list`")
+    t.add_argument("--algo", help=f"{either(algo_names())} (default {default('algo')})")
+    t.add_argument("--preset", help=f"hyperparameter preset: {either(PRESETS)} (default {default('preset')})")
+    t.add_argument("--steps", type=str, help=f"env steps to train for (default {default('steps')}{preset_steps})")
+    t.add_argument("--seed", type=str, help=f"seed of every random generator (default {default('seed')})")
     t.add_argument("--out", help="run folder (default runs/<env>-<algo>-n<agents>-s<seed>)")
-    t.add_argument("--device", help="auto (default), cpu, cuda or cuda:N")
+    t.add_argument("--device", help=f"auto, cpu, cuda or cuda:N (default {default('device')})")
     t.add_argument("--config", help="YAML file of settings")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting")
     t.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR")
@@ -57,7 +80,7 @@ def build_parser() -> ArgParser:
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=bounded(int, min=1), default=20)
     e.add_argument("--seed", type=bounded(int, min=0), default=12345)
-    e.add_argument("--latent", choices=["sample", "mean"], help="FLE: sample z_g (default: the run's eval_latent) or z_g = mu")
+    e.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
     e.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
 
     r = sub.add_parser("render", help="a video (GIF or MP4) of a run's trained team")
@@ -66,7 +89,7 @@ def build_parser() -> ArgParser:
     r.add_argument("--episodes", type=bounded(int, min=1), default=1, help="episodes, one after the other (default 1)")
     r.add_argument("--seed", type=bounded(int, min=0), default=0, help="env seed of the first episode (then K+1, ...) and "
                    "seed of the latent samples (default 0)")
-    r.add_argument("--latent", choices=["sample", "mean"], help="FLE: sample z_g (default: the run's eval_latent) or z_g = mu")
+    r.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
     r.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
     r.add_argument("--samples", type=bounded(int, min=1), default=1, help="FLE: S latent samples of the same start, side by "
                    "side in one frame (default 1)")
@@ -75,6 +98,7 @@ def build_parser() -> ArgParser:
 
     ls = sub.add_parser("list", help="registered environments, algorithms and presets")
     ls.add_argument("--env", help="also list this environment's settings")
+    p.commands = [*sub.choices, *PASSTHROUGH]  # every command, for the messages that name them
     return p
 
 
@@ -106,6 +130,12 @@ def cmd_train(args) -> int:
                               "and --no-progress may be given")
         extra = {"steps": args.steps} if args.steps is not None else {}
         cfg = make_config(saved, extra, {"progress": False} if args.no_progress else {})
+        status = run.status()
+        if status.get("status") == "complete" and cfg.steps <= status.get("env_steps", 0):
+            # nothing to train: leave every file as it is (a resume rewrites run.json and latest.pt)
+            print(f"'{run.path}' is already complete at {status['env_steps']} env steps; "
+                  f"pass --steps above {status['env_steps']} to extend it")
+            return 0
         if not run.latest.exists():
             raise RunError(f"'{run.path}' has no checkpoint to resume from")
         write_config(run, cfg)
@@ -189,12 +219,15 @@ def check_writable(out: Path) -> None:
 def cmd_eval(args) -> int:
     import torch
 
+    from fle.algos import require_latent
     from fle.runs import RunFolder, atomic_write_text, load_checkpoint
     from fle.training import evaluate, make_config, make_env, make_learner, resolve_device
 
     episodes, seed = args.episodes, args.seed
     run = RunFolder(args.run_dir)
     cfg = make_config(run.read_config())
+    if args.latent:
+        require_latent(cfg.algo, "--latent")
     path = run.best if args.checkpoint == "best" else run.latest
     state = load_checkpoint(path)
     env = make_env(cfg, 1, seed)
@@ -299,15 +332,19 @@ def main(argv: list[str] | None = None) -> int:
         argv = sys.argv[1:] if argv is None else list(argv)
         if argv and argv[0] in PASSTHROUGH:  # these parse their own arguments, --help included
             return importlib.import_module(PASSTHROUGH[argv[0]][0]).main(argv[1:])
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        command = next((a for a in argv if not a.startswith("-")), None)  # fle's own options take no value
+        if command is not None and command not in parser.commands:
+            raise ConfigError(f"fle: unknown command {command!r}{did_you_mean(command, parser.commands)}: "
+                              f"choose one of {either(parser.commands)} (fle --help)")
+        args = parser.parse_args(argv)
         if args.version:
             return print_version()
         if args.command is None:
-            raise ConfigError("fle: choose a command: train, eval, render, list, bench, sweep, report or inspect "
-                              "(fle --help)")
+            raise ConfigError(f"fle: choose a command: {either(parser.commands)} (fle --help)")
         return {"train": cmd_train, "eval": cmd_eval, "render": cmd_render, "list": cmd_list}[args.command](args)
     except (ConfigError, EnvError, RunError, DependencyError) as exc:
-        print(one_line(f"error: {exc}" if not str(exc).startswith("fle") else str(exc)), file=sys.stderr)
+        print(one_line(f"error: {exc}"), file=sys.stderr)
         return EXIT_BAD_INPUT
     except NumericalFault as exc:
         print(f"error: {exc}; the run stopped, its last checkpoint is intact", file=sys.stderr)

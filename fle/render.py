@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from fle.algos.fle import FLE
+from fle.algos import latent_algos, require_latent
 from fle.fields import ConfigError
 from fle.envs.registry import get_env_spec
 from fle.figures import load_run
 from fle.runs import RunError
 from fle.training import make_env
-from fle.versions import DependencyError
+from fle.versions import missing_extra
 
 FORMATS = (".gif", ".mp4")
 
@@ -50,15 +50,14 @@ def require_encoder(path: Path):
     try:
         import imageio
     except ImportError:
-        raise DependencyError("fle render needs imageio, which is not installed: pip install 'fle[render]'") from None
+        raise missing_extra("imageio", "render", "fle render") from None
     if path.suffix.lower() == ".mp4":
         try:
             import imageio_ffmpeg
 
             imageio_ffmpeg.get_ffmpeg_exe()
         except (ImportError, RuntimeError):
-            raise DependencyError("fle render to .mp4 needs imageio-ffmpeg, which is not installed: "
-                                  "pip install 'fle[render]'") from None
+            raise missing_extra("imageio-ffmpeg", "render", "fle render to .mp4") from None
     return imageio
 
 
@@ -120,9 +119,11 @@ def render(run_dir: str, out: str, episodes: int = 1, seed: int = 0, latent: str
     path = check_out(out)
     imageio = require_encoder(path)
     loaded = load_run(run_dir, checkpoint)
-    if samples > 1 and not isinstance(loaded.learner, FLE):
+    if samples > 1 and loaded.cfg.algo not in latent_algos():
         raise ConfigError(f"--samples: {loaded.cfg.algo} acts deterministically at evaluation, so its samples "
-                          "would be identical; side-by-side latent samples need an fle or fle_indep run")
+                          f"would be identical; side-by-side latent samples need an {' or '.join(latent_algos())} run")
+    if latent:
+        require_latent(loaded.cfg.algo, "--latent")
     cfg = rendering_config(loaded.cfg)
     latent = latent or cfg.eval_latent
     envs = [make_env(cfg, 1, seed) for _ in range(samples)]

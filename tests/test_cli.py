@@ -154,7 +154,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     argv = ["train", "--env", "multiwalker", "--agents", "2", "--algo", "fle", "--out", str(out), *args]
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and message in err, err
+    assert len(err.splitlines()) == 1 and err.startswith("error: ") and message in err, err
     assert not out.exists()
 
 
@@ -200,3 +200,64 @@ def test_real_process_prints_no_traceback(tmp_path):
                           capture_output=True, text=True)
     assert proc.returncode == 2
     assert proc.stderr.strip().count("\n") == 0 and "Traceback" not in proc.stderr
+
+
+def test_train_help_states_the_config_defaults(capsys):
+    from fle.config import Config
+
+    with pytest.raises(SystemExit):
+        main(["train", "--help"])
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines anywhere
+    for flag in ("env", "agents", "algo", "preset", "steps", "seed", "device"):
+        assert f"(default {getattr(Config, flag)}" in text, flag
+    assert "default multiwalker" not in text and "(default fle)" not in text
+
+
+def folder_state(out):
+    return {p: (p.stat().st_mtime_ns, p.read_bytes()) for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize("steps", [[], ["--steps", "40"], ["--steps", "20"]])
+def test_resuming_a_complete_run_says_so_and_touches_nothing(tmp_path, capsys, steps):
+    rc, out = train(tmp_path, "two_cars", "maddpg", steps=40)
+    assert rc == 0
+    before = folder_state(out)
+    capsys.readouterr()
+    assert main(["train", "--resume", str(out), "--no-progress", *steps]) == 0
+    printed = capsys.readouterr()
+    assert printed.out.strip() == f"'{out}' is already complete at 40 env steps; pass --steps above 40 to extend it"
+    assert printed.err == "" and folder_state(out) == before
+
+
+@pytest.mark.parametrize("argv", [["trian"], ["reprot", "runs"], []])
+def test_a_mistyped_or_missing_command_names_every_command(capsys, argv):
+    from fle.cli import PASSTHROUGH
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("error: fle: "), err
+    for command in ["train", "eval", "render", "list", *PASSTHROUGH]:
+        assert command in err, command
+    if argv:
+        assert f"unknown command '{argv[0]}'" in err and "did you mean" in err
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg"])
+def test_eval_latent_on_a_run_without_a_latent_is_bad_input(tmp_path, capsys, algo):
+    _, out = train(tmp_path, "two_cars", algo, steps=40)
+    capsys.readouterr()
+    assert main(["eval", str(out), "--episodes", "1", "--latent", "mean"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"error: --latent: this run's algorithm, {algo}, has no latent z_g; --latent applies only "
+                   "to fle and fle_indep runs")
+    assert not (out / "eval.json").exists()
+
+
+@pytest.mark.parametrize("argv,message", [
+    (["eval"], "fle eval: the following arguments are required: run_dir"),
+    (["train", "--bogus"], "fle: unrecognized arguments: --bogus"),
+    (["render", "run", "--out", "v.gif", "--samples", "0"], "fle render: argument --samples: got 0, must be >= 1"),
+])
+def test_argument_errors_start_with_error_too(capsys, argv, message):
+    assert main(argv) == 2
+    assert capsys.readouterr().err.strip() == f"error: {message}"

@@ -23,8 +23,10 @@ Writes to ``--out`` (default: the first folder given):
 
 - ``summary.md``: per setting and arm, the final metric as mean ± standard error over the
   complete seeds (n), Welch's t-test against ``--baseline`` (t, degrees of freedom, two-sided
-  p), the last evaluation's ``fle/z_spread`` and ``explore/action_std``, the games' success
-  stats (``--stats``), mode shares and within-run mode split (and per pair of cars, from
+  p) and the Mann-Whitney U test beside it (U, two-sided p), each p also Holm-adjusted over the
+  table's comparisons (every arm against the baseline, in every setting), the last
+  evaluation's ``fle/z_spread`` and ``explore/action_std``, the games' success stats
+  (``--stats``), mode shares and within-run mode split (and per pair of cars, from
   ``fle inspect modes``), and on the didactic scene the heatmap's shares (both agents head for
   the same target; for target 1; for target 2); then the runs left out;
 - ``summary.csv``: the same numbers, one row per (setting, arm); ``runs.csv``: one row per run;
@@ -33,10 +35,12 @@ Writes to ``--out`` (default: the first folder given):
 - ``curves_explore_action_std.png`` and, for FLE runs, ``curves_fle_z_spread.png``;
 - ``scaling.png``: the final metric against N, one line per arm, where an env has several N;
 - with ``--paper-table``: ``table1.md`` and ``table1.csv``, the paper's Table 1 beside ours
-  (``fle/paper_results.yaml``), with Welch's t of FLE against each other algorithm;
+  (``fle/paper_results.yaml``), with Welch's t and the Mann-Whitney U test of FLE against each
+  other algorithm, Holm-adjusted over the table's comparisons;
 - with ``--onset ARM``: ``onset.md`` and ``onset.csv``, where that arm starts to learn in each
   setting: at every evaluation step after the first, the metric over the seeds that reached it,
-  Welch's t-test against the first evaluation, and the smallest step with a higher mean and
+  Welch's t-test against the first evaluation (and the Mann-Whitney U test, both Holm-adjusted
+  over the setting's evaluations), and the smallest step with a higher mean and Welch's
   p < 0.05 (the evaluation at step b of a run is the final one of a b-step run: training never
   reads the budget, so this is the smallest budget that learns).
 """
@@ -90,8 +94,8 @@ def build_parser() -> ArgParser:
     p.add_argument("dirs", nargs="+", metavar="DIR", help="run folders, or folders holding them (a sweep)")
     p.add_argument("--out", help="where to write (default: the first DIR)")
     p.add_argument("--baseline", metavar="ALGO_OR_ARM",
-                   help="Welch's t-test of every arm against this one in each setting: an algorithm "
-                        "(its arm without extra settings) or an arm as the table names it")
+                   help="Welch's t-test and the Mann-Whitney U test of every arm against this one in each "
+                        "setting: an algorithm (its arm without extra settings) or an arm as the table names it")
     p.add_argument("--paper-table", action="store_true",
                    help="also write table1.md / table1.csv: the paper's Table 1 beside these runs")
     p.add_argument("--metric", default="eval/return_mean", help="metrics.csv column to tabulate and plot")
@@ -307,6 +311,79 @@ def welch(a, b) -> tuple[float, float, float]:
     return float(res.statistic), float(dof), float(res.pvalue)
 
 
+def mann_whitney(a, b) -> tuple[float, float]:
+    """The Mann-Whitney U test of a against b, two-sided: U (the pairs (a_i, b_j) with a_i > b_j,
+    ties counting one half) and p, exact where one side has at most 8 values and none are tied,
+    else the normal approximation with tie and continuity corrections (SciPy's ``auto``). It
+    compares ranks, so it does not lean on the normal approximation that bimodal outcomes (a seed
+    learns or it does not) fit badly. NaN where it is undefined: fewer than 2 finite values on a
+    side (as Welch's), or every value the same."""
+    a, b = finite(a), finite(b)
+    if len(a) < 2 or len(b) < 2 or np.ptp(np.concatenate([a, b])) == 0:
+        return math.nan, math.nan
+    from scipy import stats
+
+    res = stats.mannwhitneyu(a, b, alternative="two-sided", method="auto")
+    return float(res.statistic), float(res.pvalue)
+
+
+def holm(p_values) -> list[float]:
+    """Holm's step-down adjustment of one family of p-values: with the m defined ones sorted,
+    p_(1) <= ... <= p_(m), the adjusted p_(i) = max over j <= i of min(1, (m - j + 1) p_(j)). It
+    bounds the chance of any false rejection in the family at the level, whatever the tests'
+    dependence. NaN (no test) stays NaN and is not counted in m."""
+    p = np.asarray(p_values, float)
+    out = np.full(len(p), math.nan)
+    order = sorted(np.flatnonzero(~np.isnan(p)), key=lambda k: p[k])
+    running = 0.0
+    for i, k in enumerate(order):
+        running = max(running, min(1.0, (len(order) - i) * p[k]))  # the max keeps the order of the p's
+        out[k] = running
+    return out.tolist()
+
+
+@dataclass
+class Comparison:
+    """One planned comparison of two groups of seeds: Welch's t-test (t, dof, p) and the
+    Mann-Whitney U test (u, p_mw), and each p Holm-adjusted within its table's family of
+    comparisons (``adjust``). NaN where a test is undefined."""
+    t: float = math.nan
+    dof: float = math.nan
+    p: float = math.nan
+    u: float = math.nan
+    p_mw: float = math.nan
+    p_holm: float = math.nan
+    p_mw_holm: float = math.nan
+
+    def row(self) -> dict[str, float]:
+        """The CSV columns: Welch's first (as before the rank test), then the rank test, then Holm."""
+        return {"t": self.t, "dof": self.dof, "p": self.p, **self.added()}
+
+    def added(self) -> dict[str, float]:
+        return {"U": self.u, "p_mw": self.p_mw, "p_holm": self.p_holm, "p_mw_holm": self.p_mw_holm}
+
+
+def compare(a, b) -> Comparison:
+    return Comparison(*welch(a, b), *mann_whitney(a, b))
+
+
+def adjust(family: list[Comparison]) -> None:
+    """Holm's adjustment of each test's p over one family (every comparison a table reports)."""
+    for c, p in zip(family, holm([c.p for c in family])):
+        c.p_holm = p
+    for c, p in zip(family, holm([c.p_mw for c in family])):
+        c.p_mw_holm = p
+
+
+TEST_HEAD = ["t", "dof", "p (Welch)", "U", "p (MW)", "Holm p (Welch)", "Holm p (MW)"]
+
+
+def test_cells(row: dict) -> list[str]:
+    """``TEST_HEAD``'s cells from a row holding ``Comparison.row()``."""
+    return [fmt_num(row["t"]), fmt_num(row["dof"], 1), fmt_p(row["p"]), fmt_num(row["U"], 1), fmt_p(row["p_mw"]),
+            fmt_p(row["p_holm"]), fmt_p(row["p_mw_holm"])]
+
+
 def within_run_split(shares: dict[str, float], failure_modes: set[str]) -> float:
     """How evenly one policy splits between the successful modes: the smaller's share of the
     successful episodes (0 = always the same answer, 0.5 = half and half; NaN if none succeeded).
@@ -439,12 +516,15 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
         out["mixed settings"] = " ".join(g.mixed_settings())
         group_rows.append(out)
     if baseline is not None:
+        tests = []
         for out in group_rows:
             base = finals.get(((out["env"], out["agents"], out["env_preset"]), baseline))
             out["baseline"] = baseline if base is not None else ""
-            out["t"], out["dof"], out["p"] = (welch(finals[(out["env"], out["agents"], out["env_preset"]), out["arm"]],
-                                                    base) if base is not None and out["arm"] != baseline
-                                              else (math.nan,) * 3)
+            tests.append(compare(finals[(out["env"], out["agents"], out["env_preset"]), out["arm"]], base)
+                         if base is not None and out["arm"] != baseline else Comparison())
+        adjust(tests)  # the family: every arm against the baseline, in every setting of the report
+        for out, c in zip(group_rows, tests):
+            out.update(c.row())
     return group_rows, run_rows
 
 
@@ -477,9 +557,13 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
              "`fle inspect heatmap`'s shares of latent samples at the final step in which both agents head "
              "for the same target, for target 1 and for target 2, averaged over the seeds that have one."]
     if baseline is not None:
-        lines[0] += (f" *t*, *dof*, *p*: Welch's t-test (unequal variances, two-sided) of each arm's final "
+        lines[0] += (f" *t*, *dof*, *p (Welch)*: Welch's t-test (unequal variances, two-sided) of each arm's final "
                      f"`{metric}` against `{baseline}` in the same setting, over seeds; – where undefined "
-                     "(the baseline itself, fewer than 2 seeds on a side, or no spread on either).")
+                     "(the baseline itself, fewer than 2 seeds on a side, or no spread on either). "
+                     "*U*, *p (MW)*: the Mann-Whitney U test of the same seeds (two-sided; exact where a side "
+                     "has at most 8 seeds and no ties); – where undefined (fewer than 2 seeds on a side, or "
+                     "all values equal). *Holm p*: each test's p after Holm's correction over the table's "
+                     f"comparisons (every arm against `{baseline}`, in every setting).")
     for env in dict.fromkeys(r["env"] for r in group_rows):
         rows = [r for r in group_rows if r["env"] == env]
 
@@ -493,7 +577,7 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
         shown += [f"heatmap/{h}" for h in HEATMAP if has(f"heatmap/{h}")]
         presets = len({r["env_preset"] for r in rows}) > 1
         arm_head = "arm" if any(r["arm"] != r["algo"] for r in rows) else "algo"
-        test = ["t", "dof", "p"] if baseline is not None else []
+        test = TEST_HEAD if baseline is not None else []
         head = ["agents", *(["env_preset"] if presets else []), arm_head, "seeds", metric, *test,
                 *(n.removeprefix("eval/").removeprefix("fle/").removeprefix("explore/").removeprefix("heatmap/")
                   for n in shown)]
@@ -503,7 +587,7 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
             cells = [str(r["agents"]), *([r["env_preset"]] if presets else []), r["arm"], seeds,
                      fmt(r["mean"], r["se"])]
             if baseline is not None:
-                cells += [fmt_num(r["t"]), fmt_num(r["dof"], 1), fmt_p(r["p"])]
+                cells += test_cells(r)
             cells += [fmt(r[f"{n} mean"], r[f"{n} se"], 3 if n in DIAGNOSTICS else 2) for n in shown]
             lines.append("| " + " | ".join(cells) + " |")
     if baseline is not None:
@@ -574,7 +658,8 @@ def read_paper_results(path: Path = PAPER_RESULTS) -> dict:
 
 def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) -> tuple[str, list[dict]]:
     """Table 1's layout: per paper row, our final metric (the algorithms' own arms, the env's
-    paper preset) above the paper's, and Welch's t of FLE against each other algorithm."""
+    paper preset) above the paper's, and Welch's t and the Mann-Whitney U test of FLE against each
+    other algorithm, Holm-adjusted over all of the table's comparisons."""
     algos = list(paper["algos"])
     ours = {(r["env"], r["agents"], r["arm"]): r for r in group_rows if r["env_preset"] == PAPER_ENV_PRESET}
     others = [a for a in algos if a != FLE]
@@ -586,21 +671,24 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
              "the other algorithms' rows above them (FLE w/o sharing: its own with the defaults); "
              f"*paper*: {paper['metric']}, mean ± s.e. "
              f"as printed ({paper['source']}; **bold**: the paper's best of the row). FLE vs X: Welch's t-test "
-             "of our FLE seeds against X's (t, degrees of freedom, two-sided p). Budgets differ from the "
-             "paper's; see the sweep spec.",
+             "of our FLE seeds against X's (t, degrees of freedom, two-sided p), then the Mann-Whitney U "
+             "test of the same seeds (U, two-sided p; exact where a side has at most 8 seeds and no ties); "
+             "in brackets each p after Holm's correction over every FLE vs X cell of the table. Budgets "
+             "differ from the paper's; see the sweep spec.",
              "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
-    csv_rows = []
+    csv_rows, table, family = [], [], []
 
-    def tests_of(env: str, n: int, fle_arm: str, arm_of_algo: dict[str, str]) -> list[str]:
-        """Welch's t of ``fle_arm`` against each other algorithm's arm, as cells; adds the CSV rows."""
-        cells = []
+    def tests_of(env: str, n: int, fle_arm: str, arm_of_algo: dict[str, str]) -> list[str | Comparison]:
+        """``fle_arm`` against each other algorithm's arm, as cells (a comparison is written once the
+        family is complete and Holm's correction known); adds them to the family and the CSV rows."""
+        cells: list[str | Comparison] = []
         for a in others:
             key_fle, key_a = ((env, n, PAPER_ENV_PRESET), fle_arm), ((env, n, PAPER_ENV_PRESET), arm_of_algo[a])
             if key_fle in finals and key_a in finals:
-                t, dof, p = welch(finals[key_fle], finals[key_a])
-                cells.append("–" if math.isnan(t) else f"t = {t:.2f}, dof {dof:.1f}, p = {fmt_p(p)}")
-                csv_rows.append({"env": env, "agents": n, "algo": f"{fle_arm} vs {arm_of_algo[a]}",
-                                 "t": t, "dof": dof, "p": p})
+                c = compare(finals[key_fle], finals[key_a])
+                family.append(c)
+                cells.append(c)
+                csv_rows.append({"env": env, "agents": n, "algo": f"{fle_arm} vs {arm_of_algo[a]}", "test": c})
             else:
                 cells.append("not run")
         return cells
@@ -619,7 +707,7 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
                              "ours se": math.nan if r is None else r["se"], "ours n": 0 if r is None else r["seeds"]})
         tests = tests_of(env, n, FLE, {a: a for a in others})
         label = "Waterworld" if env == "waterworld" else "Multi-Walker" if env == "multiwalker" else env
-        lines.append("| " + " | ".join([label, str(n), "ours", *ours_cells, *tests]) + " |")
+        table.append([label, str(n), "ours", *ours_cells, *tests])
         defaults = {a: f"{a},{WITH_DEFAULTS}" for a in algos if (env, n, f"{a},{WITH_DEFAULTS}") in ours}
         if FLE in defaults:
             cells = []
@@ -630,9 +718,21 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
                     csv_rows.append({"env": env, "agents": n, "algo": defaults[a], "ours mean": r["mean"],
                                      "ours se": r["se"], "ours n": r["seeds"]})
             tests = tests_of(env, n, defaults[FLE], {a: defaults.get(a, a) for a in others})
-            lines.append("| " + " | ".join(["", "", "ours, fle defaults", *cells, *tests]) + " |")
-        lines.append("| " + " | ".join(["", "", "paper", *paper_cells, *([""] * len(others))]) + " |")
+            table.append(["", "", "ours, fle defaults", *cells, *tests])
+        table.append(["", "", "paper", *paper_cells, *([""] * len(others))])
+    adjust(family)
+    lines += ["| " + " | ".join(c if isinstance(c, str) else test_text(c) for c in row) + " |" for row in table]
+    csv_rows = [{**{k: v for k, v in r.items() if k != "test"}, **r["test"].row()} if "test" in r else r
+                for r in csv_rows]
     return "\n".join(lines) + "\n", csv_rows
+
+
+def test_text(c: Comparison) -> str:
+    """One FLE vs X cell: Welch's t-test, then the Mann-Whitney U test, each p with Holm's beside it."""
+    welch_text = ("–" if math.isnan(c.t)
+                  else f"t = {c.t:.2f}, dof {c.dof:.1f}, p = {fmt_p(c.p)} (Holm {fmt_p(c.p_holm)})")
+    rank_text = "" if math.isnan(c.p_mw) else f"; U = {c.u:.1f}, p = {fmt_p(c.p_mw)} (Holm {fmt_p(c.p_mw_holm)})"
+    return welch_text + rank_text
 
 
 # -- plots --------------------------------------------------------------------------------------
@@ -799,10 +899,15 @@ ONSET_P = 0.05
 
 def onset(groups: list[Group], arm: str, metric: str, x_name: str) -> tuple[str, list[dict]]:
     """Per setting, ``arm``'s metric at each evaluation step after the first against the first
-    (Welch's t over the complete seeds), and the smallest step with a higher mean and p < 0.05."""
+    (Welch's t over the complete seeds, and the Mann-Whitney U test beside it), and the smallest
+    step with a higher mean and Welch's p < 0.05. Holm's correction runs over each setting's
+    evaluations: each setting's onset is a question of its own."""
     rows, lines = [], [f"# Where `{arm}` starts to learn: `{metric}` at each evaluation against the first",
                        "", f"Welch's two-sided t-test over the seeds; onset: the first step with a higher "
-                           f"mean and p < {ONSET_P}.", ""]
+                           f"mean and p < {ONSET_P}. *U*, *p (MW)*: the Mann-Whitney U test of the same seeds "
+                           "(two-sided; exact where a side has at most 8 seeds and no ties). *Holm p*: each "
+                           "test's p after Holm's correction over the setting's evaluations after the first "
+                           "(the onset is found without it).", ""]
     for g in (g for g in groups if g.arm == arm):
         curves = [dict(zip(*curve(r, x_name, metric))) for r in g.complete]
         steps = sorted({x for c in curves for x in c})
@@ -814,20 +919,21 @@ def onset(groups: list[Group], arm: str, metric: str, x_name: str) -> tuple[str,
         f_mean, f_se = mean_se(first)
         found = None
         lines += [f"## {label}", "", f"first evaluation ({x_name} {steps[0]:.0f}): {fmt(f_mean, f_se)}, "
-                  f"{len(finite(first))} seeds", "", f"| {x_name} | seeds | {metric} | t | dof | p | above the first |",
-                  "| --- | --- | --- | --- | --- | --- | --- |"]
-        for x in steps[1:]:
-            values = [c.get(x, math.nan) for c in curves]
+                  f"{len(finite(first))} seeds", "", f"| {x_name} | seeds | {metric} | {' | '.join(TEST_HEAD)} | "
+                  "above the first |", "|" + " --- |" * (len(TEST_HEAD) + 4)]
+        later = [[c.get(x, math.nan) for c in curves] for x in steps[1:]]
+        tests = [compare(values, first) for values in later]
+        adjust(tests)
+        for x, values, c in zip(steps[1:], later, tests):
             m, se = mean_se(values)
-            t, dof, p = welch(values, first)
-            above = not math.isnan(p) and p < ONSET_P and m > f_mean
+            above = not math.isnan(c.p) and c.p < ONSET_P and m > f_mean
             if above and found is None:
                 found = x
             rows.append({"env": g.env, "agents": g.agents, "env_preset": g.env_preset, "arm": arm, x_name: x,
-                         "seeds": len(finite(values)), "mean": m, "se": se, "first_mean": f_mean, "t": t,
-                         "dof": dof, "p": p, "above_first": above})
-            lines.append(f"| {x:.0f} | {len(finite(values))} | {fmt(m, se)} | {fmt_num(t)} | {fmt_num(dof, 1)} | "
-                         f"{fmt_p(p)} | {'yes' if above else 'no'} |")
+                         "seeds": len(finite(values)), "mean": m, "se": se, "first_mean": f_mean, "t": c.t,
+                         "dof": c.dof, "p": c.p, "above_first": above, **c.added()})
+            lines.append(f"| {x:.0f} | {len(finite(values))} | {fmt(m, se)} | {' | '.join(test_cells(c.row()))} | "
+                         f"{'yes' if above else 'no'} |")
         verdict = (f"onset: {found:.0f} {x_name}" if found is not None
                    else f"no onset within {steps[-1]:.0f} {x_name}")
         lines += ["", verdict, ""]
@@ -858,7 +964,7 @@ def main(argv: list[str]) -> int:
     if args.baseline is not None or args.paper_table or args.onset is not None:
         from fle.versions import require
 
-        require("scipy", "fle report's Welch's t-test")
+        require("scipy", "fle report's tests (Welch's t, Mann-Whitney U)")
     stats = [s for s in args.stats.split(",") if s in known]
     modes = [c[len(MODE_PREFIX):] for c in known if c.startswith(MODE_PREFIX)]
     out = Path(args.out or args.dirs[0])

@@ -356,6 +356,51 @@ def test_report_welch_t_against_the_baseline_by_hand(sweep, tmp_path):
     assert "| 2 | fle | 3 (+1 incomplete) | 2.00 ± 0.58 | -3.67 | 4.0 | 0.0213 |" in table
 
 
+def test_holm_adjusts_a_family_step_down_by_hand():
+    from fle.report import holm
+
+    # sorted 0.01, 0.03, 0.04: 3 * 0.01, 2 * 0.03, then max(0.06, 1 * 0.04)
+    assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    adjusted = holm([0.01, math.nan, 0.04, 0.03])  # no test: not counted in m, and stays NaN
+    assert math.isnan(adjusted[1]) and [adjusted[i] for i in (0, 2, 3)] == pytest.approx([0.03, 0.06, 0.06])
+    assert holm([0.5, 0.6]) == [1.0, 1.0]  # capped at 1
+    assert holm([]) == []
+
+
+def test_mann_whitney_u_and_its_exact_p_by_hand():
+    from fle.report import mann_whitney
+
+    # [1, 5, 6] against [2, 3, 4]: 1 beats none, 5 and 6 beat all three, so U = 6. Of the C(6, 3) = 20
+    # equally likely rankings, U = 0..9 occurs 1, 1, 2, 3, 3, 3, 3, 2, 1, 1 times: P(U >= 6) = 7 / 20,
+    # and the two-sided p is twice that
+    assert mann_whitney([1.0, 5.0, 6.0], [2.0, 3.0, 4.0]) == pytest.approx((6.0, 0.7))
+    assert mann_whitney([1.0, 2.0, 3.0], [4.0, 5.0, 6.0]) == pytest.approx((0.0, 2 / 20))  # the extreme ranking
+    assert all(math.isnan(v) for v in mann_whitney([1.0], [2.0, 3.0]))  # fewer than 2 on a side
+    assert all(math.isnan(v) for v in mann_whitney([2.0, 2.0], [2.0, 2.0]))  # nothing to rank
+
+
+def test_report_gives_mann_whitney_and_holm_beside_welch_by_hand(sweep, tmp_path):
+    rows = report(sweep, tmp_path / "out", "--baseline", "maddpg")
+    fle = rows["waterworld", 2, "fle"]
+    # [1, 2, 3] below all of [4, 5, 6]: U = 0, exact p = 2 / C(6, 3)
+    assert (float(fle["U"]), float(fle["p_mw"])) == pytest.approx((0.0, 0.1))
+    # Welch's family: Waterworld N = 2 and 5 and Two Cars' second arm (Two Cars' fle has no spread
+    # on either side, PS-DDPG one seed, the baseline none): m = 3, and 0.0213 is the smallest
+    assert float(fle["p_holm"]) == pytest.approx(3 * 0.02131, abs=1e-4)
+    # Two Cars, [1, 1] against [2, 2]: U = 0 with ties, so the normal approximation: mean n1 n2 / 2 = 2,
+    # variance n1 n2 / 12 * (n + 1 - sum(t^3 - t) / (n (n - 1))) = 4 / 3, continuity 1/2
+    tc = rows["two_cars", 2, "fle"]
+    z = (2.0 - 0.5) / math.sqrt(4.0 / 3.0)
+    assert tc["p"] == "" and float(tc["p_mw"]) == pytest.approx(math.erfc(z / math.sqrt(2)))
+    # the rank tests' family has 4 (Two Cars' fle is one): 0.1 is the smallest (N = 5: 0.51, Two Cars
+    # 0.19 and 1.0), so 4 * 0.1
+    assert float(fle["p_mw_holm"]) == pytest.approx(0.4)
+    assert rows["waterworld", 2, "maddpg"]["p_mw"] == "" and rows["waterworld", 2, "ps_ddpg"]["p_mw"] == ""
+    table = (tmp_path / "out" / "summary.md").read_text()
+    assert "| t | dof | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |" in table
+    assert "| 2 | fle | 3 (+1 incomplete) | 2.00 ± 0.58 | -3.67 | 4.0 | 0.0213 | 0.0 | 0.1 | 0.0639 | 0.4 |" in table
+
+
 def test_report_names_arms_from_point_folders_and_measures_the_mode_split(sweep, tmp_path):
     rows = report(sweep, tmp_path / "out", "--baseline", "fle")
     assert {arm for env, _, arm in rows if env == "two_cars"} == {"fle", "fle,others_actions=policy", "maddpg"}
@@ -460,12 +505,15 @@ def test_paper_table_sets_ours_beside_table1(sweep, tmp_path):
     text = (out / "table1.md").read_text()
     assert "| Waterworld | 2 | ours | 0.50 (n = 1) | 5.00 ± 0.58 (n = 3) | 2.00 ± 0.58 (n = 3) | not run |" in text
     assert "|  |  | paper | 508.4 ± 88.9 | **3870.6 ± 176.2** | 3721.3 ± 187.4 | 3694.3 ± 180.1 |" in text
-    assert "t = -3.67, dof 4.0, p = 0.0213" in text  # FLE against MADDPG, Waterworld N = 2
+    # FLE against MADDPG, Waterworld N = 2; Holm over the table's two tests (N = 5's: Welch 0.33, rank 0.51)
+    assert "t = -3.67, dof 4.0, p = 0.0213 (Holm 0.0426); U = 0.0, p = 0.1 (Holm 0.2)" in text
     assert "| Multi-Walker | 4 | ours | not run | not run | not run | not run |" in text
     with open(out / "table1.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     vs = {(r["env"], r["agents"], r["algo"]): r for r in rows}
     assert float(vs["waterworld", "5", "fle vs maddpg"]["dof"]) == pytest.approx(2.56)
+    fle_maddpg = vs["waterworld", "2", "fle vs maddpg"]
+    assert (float(fle_maddpg["U"]), float(fle_maddpg["p_mw_holm"])) == pytest.approx((0.0, 0.2))
     assert vs["waterworld", "2", "fle"]["paper ref"] == "Table 1, Waterworld, 2 agents, FLE"
     assert ("waterworld", "2", "fle vs fle_indep") not in vs  # no FLE w/o sharing runs: no test
 
@@ -490,7 +538,7 @@ def test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran(sweep, tmp_
     assert cells[3:7] == ["–", "–", "8.00 ± 0.58 (n = 3)", "3.00 ± 1.00 (n = 2)"]
     # against MADDPG's 4, 5, 6: t = 3 / sqrt(1/3 + 1/3), dof 4; against FLE w/o sharing's
     # defaults 2, 4: t = 5 / sqrt(1/3 + 2/2) = 4.33, dof (4/3)^2 / ((1/3)^2 / 2 + 1) = 1.68
-    assert cells[8] == "t = 3.67, dof 4.0, p = 0.0213"
+    assert cells[8].startswith("t = 3.67, dof 4.0, p = 0.0213 (Holm ")
     assert cells[9].startswith("t = 4.33, dof 1.7, p = ")
     assert text.count("ours, fle defaults") == 2  # the heading's mention and Waterworld N = 2's row
     with open(out / "table1.csv", newline="") as fh:
@@ -546,6 +594,13 @@ def test_onset_finds_the_first_evaluation_above_the_first_by_hand(tmp_path):
     assert (float(rows[2, 30.0]["t"]), float(rows[2, 30.0]["dof"]), float(rows[2, 30.0]["p"])) == pytest.approx(
         (t, 4.0, 0.02131), abs=1e-5)
     assert rows[2, 30.0]["above_first"] == "True" and rows[5, 20.0]["above_first"] == "False"
+    # the rank test: at 20, [1.5, 2.5, 3.5] against [1, 2, 3] is U = 6, exact p = 0.7 (7 of the 20
+    # rankings have U >= 6); at 30 U = 9, p = 0.1. Holm within each setting (m = 2 for N = 2, 1 for N = 5)
+    assert (float(rows[2, 20.0]["U"]), float(rows[2, 20.0]["p_mw"])) == pytest.approx((6.0, 0.7))
+    assert (float(rows[2, 30.0]["U"]), float(rows[2, 30.0]["p_mw"])) == pytest.approx((9.0, 0.1))
+    assert (float(rows[2, 30.0]["p_mw_holm"]), float(rows[2, 20.0]["p_mw_holm"])) == pytest.approx((0.2, 0.7))
+    assert float(rows[2, 30.0]["p_holm"]) == pytest.approx(2 * 0.02131, abs=1e-4)
+    assert float(rows[5, 20.0]["p_holm"]) == pytest.approx(float(rows[5, 20.0]["p"]))
     text = (out / "onset.md").read_text()
     assert "onset: 30 env_steps" in text and "no onset within 20 env_steps" in text
 

@@ -78,19 +78,40 @@ def build_parser() -> ArgParser:
     return p
 
 
-def config_from_args(args) -> Config:
+def config_from_args(args) -> tuple[Config, dict[str, str]]:
+    """The config ``fle train`` resolves from its flags, and the library releases recorded in the
+    ``--config`` file where it is a run's own config.yaml (``{}`` otherwise)."""
+    from fle.runs import RECORD_KEY, RunError, run_settings
     from fle.training import make_config
 
-    layers = []
+    layers, recorded = [], {}
     if args.config:
-        layers.append(check_file_layer(load_yaml(args.config), args.config))
+        values = load_yaml(args.config)
+        if RECORD_KEY in values:  # a run's resolved config: its settings, read as a resume reads them
+            try:
+                values, recorded = run_settings(values)
+            except RunError as exc:
+                raise ConfigError(f"config file '{args.config}': {exc}") from None
+        layers.append(check_file_layer(values, args.config))
     flags = {k: getattr(args, k) for k in ("env", "agents", "algo", "preset", "steps", "seed", "out", "device")
              if getattr(args, k) is not None}
     if args.no_progress:
         flags["progress"] = False
     layers.append(flags)
     layers.append(parse_sets(args.set))
-    return make_config(*layers)
+    return make_config(*layers), recorded
+
+
+def warn_releases(path: str, recorded: dict[str, str], cfg: Config) -> None:
+    """One line per library whose release differs from the one the run recorded: a rerun there is
+    valid, but need not reproduce the run (docs/reliability.md, "Reruns")."""
+    from fle.envs.registry import get_env_spec
+    from fle.versions import changed
+
+    spec = get_env_spec(cfg.env)
+    for name, was, now in changed(recorded, spec.release() if spec.release else None):
+        print(f"warning: '{path}' was written with {name} {was}, this environment has {name} {now}: "
+              f"the rerun need not reproduce the run", file=sys.stderr)
 
 
 def cmd_train(args) -> int:
@@ -110,7 +131,8 @@ def cmd_train(args) -> int:
             raise RunError(f"'{run.path}' has no checkpoint to resume from")
         write_config(run, cfg)
     else:
-        cfg = config_from_args(args)
+        cfg, recorded = config_from_args(args)
+        warn_releases(args.config, recorded, cfg)
         out = Path(cfg.out or f"runs/{cfg.env.replace(':', '_').replace('/', '_')}-{cfg.algo}-n{cfg.agents}-s{cfg.seed}")
         run = RunFolder(out)
         if run.exists() and not args.overwrite:

@@ -106,11 +106,30 @@ class RunFolder:
             raise RunError(f"'{self.path}' has no readable config.yaml: not an fle run folder") from None
         if not isinstance(data, dict):
             raise RunError(f"'{self.config}' is not a mapping: not an fle run folder")
-        data.pop("versions", None)  # the releases the run started on: a record, not a setting
-        # Written before algorithms had defaults of their own: no such layer filled it (a resume
-        # must not record one it never had)
-        data.setdefault("algo_defaults", False)
-        return data
+        try:
+            return run_settings(data)[0]
+        except RunError as exc:
+            raise RunError(f"'{self.config}': {exc}") from None
+
+
+# What ``fle train`` writes into a run's config.yaml beside its settings: the library releases
+# the run started on (``fle.versions.versions``), a record, not a setting.
+RECORD_KEY = "versions"
+
+
+def run_settings(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
+    """A run's config.yaml -> its settings and the releases it recorded (``{}`` where none).
+    A file that holds the record is read as a run's resolved config, whether by ``--resume`` or
+    by ``fle train --config RUN/config.yaml``: one reading of a run's settings."""
+    settings = dict(data)
+    record = settings.pop(RECORD_KEY, None) or {}
+    if not isinstance(record, dict):
+        raise RunError(f"{RECORD_KEY}: expected a mapping of library: release (what a run records), "
+                       f"got {type(record).__name__}")
+    # Written before algorithms had defaults of their own: no such layer filled it (a resume or a
+    # rerun must not record one it never had)
+    settings.setdefault("algo_defaults", False)
+    return settings, {str(k): str(v) for k, v in record.items()}
 
 
 class MetricsWriter:

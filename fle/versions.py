@@ -63,3 +63,12 @@ def versions(env_release: str | None = None) -> dict[str, str]:
     if env_release is not None:
         out["env_release"] = env_release
     return out
+
+
+def changed(recorded: dict[str, str], env_release: str | None = None) -> list[tuple[str, str, str]]:
+    """(library, the release ``recorded``, the release installed) for each library whose release
+    differs from a run's record (its config.yaml's ``versions:``); those it did not record are not
+    compared."""
+    now = versions(env_release)
+    return [(name, was, now.get(name, "not installed")) for name, was in recorded.items()
+            if now.get(name, "not installed") != was]

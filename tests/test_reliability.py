@@ -288,3 +288,69 @@ def test_a_resume_says_and_records_whether_the_replay_buffer_came_back(tmp_path,
     assert ("with an empty replay buffer" in resumed) == (replay == "restarted empty")
     status = json.loads((run / "run.json").read_text())
     assert status["status"] == "complete" and status["resumes"] == [{"env_steps": 60, "replay": replay}]
+
+
+# -- reruns from a run's own config ---------------------------------------------------------------
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED_CONFIGS = sorted((ROOT / "results").glob("**/config.yaml"))
+# Fields that name where the rerun goes and whether it shows a bar, and the budget --steps sets
+RERUN_FLAGS = ("out", "progress", "steps")
+
+
+def test_every_committed_run_config_resolves_to_what_the_run_recorded(tmp_path):
+    """``fle train --config RUN/config.yaml --steps 1 --out NEW`` on each committed run: the
+    ``versions:`` record is read as a record, not refused as a setting, and the resolved config is
+    the run's own, field by field."""
+    import yaml
+
+    from fle.cli import build_parser, config_from_args
+    from fle.config import to_dict
+
+    assert len(COMMITTED_CONFIGS) > 700  # every study's runs, not a folder that moved
+    for path in COMMITTED_CONFIGS:
+        args = build_parser().parse_args(["train", "--config", str(path), "--steps", "1",
+                                          "--out", str(tmp_path / "rerun"), "--no-progress"])
+        cfg, recorded = config_from_args(args)
+        record = yaml.safe_load(path.read_text())
+        assert recorded == record.pop("versions"), path
+        # runs made before algorithms had defaults of their own recorded no algo_defaults: none filled them
+        record.setdefault("algo_defaults", False)
+        resolved = to_dict(cfg)
+        assert (cfg.steps, cfg.out, cfg.progress) == (1, str(tmp_path / "rerun"), False)
+        assert ({k: v for k, v in resolved.items() if k not in RERUN_FLAGS}
+                == {k: v for k, v in record.items() if k not in RERUN_FLAGS}), path
+
+
+def test_a_rerun_from_a_runs_config_warns_of_each_other_release_and_reproduces_it(tmp_path, capsys):
+    """The same commit, CPU and one torch thread (the cpu preset's): the rerun's metrics are the
+    run's, bit for bit, timing aside; a release that differs from the record is one warning line."""
+    import yaml
+
+    from fle.versions import installed
+
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["train", "--env", "turnplate", "--agents", "2", "--algo", "fle", "--steps", "300",
+                 "--out", str(first), *SMALL]) == 0
+    record = yaml.safe_load((first / "config.yaml").read_text())
+    record["versions"]["torch"] = "2.4.0"
+    edited = tmp_path / "config.yaml"
+    edited.write_text(yaml.safe_dump(record, sort_keys=False))
+    capsys.readouterr()
+    assert main(["train", "--config", str(edited), "--out", str(again)]) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if line.startswith("warning:")]
+    assert warnings == [f"warning: '{edited}' was written with torch 2.4.0, this environment has torch "
+                        f"{installed('torch')}: the rerun need not reproduce the run"]
+    assert sum(1 for r in table(first) if r["eval/return_mean"]) >= 3 and table(again) == table(first)
+    rerun = yaml.safe_load((again / "config.yaml").read_text())
+    assert {k: v for k, v in rerun.items() if k not in ("out", "versions")} == \
+        {k: v for k, v in record.items() if k not in ("out", "versions")}
+
+
+@pytest.mark.parametrize("block", ["[torch, numpy]", "2.13"])
+def test_a_versions_block_that_is_no_record_is_one_line_exit_2(tmp_path, capsys, block):
+    bad = tmp_path / "config.yaml"
+    bad.write_text(f"env: turnplate\nversions: {block}\n")
+    assert main(["train", "--config", str(bad), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(f"error: config file '{bad}': versions: expected a mapping")
+    assert not (tmp_path / "run").exists()

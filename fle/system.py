@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import platform
+from pathlib import Path
 
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 _tuned = False
@@ -30,3 +32,15 @@ def tune_allocator() -> bool:
         return False
     _tuned = ok
     return ok
+
+
+def cpu_model() -> str:
+    """The CPU's model name, recorded with every result: CPU float results are exact on one
+    vendor's CPUs, not across vendors (docs/reliability.md)."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()

@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import shutil
 import sys
 from importlib import metadata
@@ -35,6 +34,7 @@ import yaml
 
 from fle.bench.common import machine_info
 from fle.sweep import point_has
+from fle.system import cpu_model
 
 PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json", "inspect/modes.json")
 # ``fle inspect heatmap``'s per-sample arrays (1000 actions and next positions) stay with the run;
@@ -61,16 +61,6 @@ def sweep_roots(folder: Path, sweep: dict) -> list[Path]:
     commands = [sweep.get("command", []), *(part.get("command", []) for part in sweep.get("parts", []))]
     out = {Path(c[i + 1]) for c in commands for i, a in enumerate(c[:-1]) if a == "--out"}
     return [folder.resolve(), *sorted(p for p in out if p.is_absolute())]
-
-
-def cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
 
 
 def merge_parts(parts: list[dict]) -> dict:

@@ -1,0 +1,184 @@
+"""Issue 28's experiment read out as its spec fixed it (configs/coordinated.yaml): per arm the
+final evaluation, joint captures while training and what exploration added; the four planned
+comparisons (Welch's t and Mann-Whitney U, Holm-corrected); curves of return, captures and the
+cross-agent correlation. Reads run folders only (`fle report`'s reading functions).
+
+    python scripts/coordinated_summary.py runs/coordinated --out results/coordinated [--eval-seed 777]
+
+With ``--evaluate``, each run's final checkpoint is also evaluated by `fle eval` at one seed for
+every arm (10 episodes): FLE with sampled z_g and with z_g = mu, the baselines without noise; the
+results go to the run folder as ``eval_sample.json``, ``eval_mean.json`` or ``eval_policy.json``
+and are tabulated beside the metrics' own final evaluation.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fle.cli import main as fle_main
+from fle.report import (adjust, band, compare, curve, final_value, find_runs, fmt, fmt_p, mean_between, mean_se,
+                        pyplot, welch)
+from fle.system import cpu_model
+
+COORDINATED = {"latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003, "mi_coef": 1.0}
+# label -> what a run's config must hold (the spec's arms, in its order)
+ARMS = {
+    "MADDPG (independent OU)": {"algo": "maddpg", "ou_corr": 0.0, "out_init": None},
+    "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None},
+    "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003},
+    "PS-DDPG": {"algo": "ps_ddpg"},
+    "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0},
+    "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0},
+    "FLE coordinated": {"algo": "fle", **COORDINATED},
+}
+# the planned comparisons, one Holm family: (name, arm a, arm b)
+PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
+           ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
+           ("C3", "FLE coordinated", "FLE (paper's text)"),
+           ("C4", "MADDPG, broadcast OU", "MADDPG (independent OU)")]
+
+
+def arm_of(config: dict) -> str | None:
+    for label, want in ARMS.items():
+        if all(config.get(k, 0.0 if k in ("ou_corr", "latent_skip", "mi_coef") else None) == v
+               for k, v in want.items()):
+            return label
+    return None
+
+
+def evaluate_final(run, seed: int, episodes: int) -> None:
+    """`fle eval` of the final checkpoint at one seed, kept beside the run under its mode's name."""
+    modes = ["sample", "mean"] if run.config["algo"].startswith("fle") else [None]
+    for mode in modes:
+        name = f"eval_{mode or 'policy'}.json"
+        if (run.path / name).exists():
+            continue
+        argv = ["eval", str(run.path), "--episodes", str(episodes), "--seed", str(seed)]
+        if mode:
+            argv += ["--latent", mode]
+        if fle_main(argv) != 0:
+            raise SystemExit(f"error: fle eval failed on {run.path}")
+        shutil.move(run.path / "eval.json", run.path / name)
+
+
+def eval_file(run, name: str) -> float:
+    path = run.path / name
+    return json.loads(path.read_text())["return_mean"] if path.exists() else math.nan
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweep", help="the sweep folder (or its committed copy)")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--evaluate", action="store_true", help="run fle eval on every final checkpoint first")
+    ap.add_argument("--eval-seed", type=int, default=777)
+    ap.add_argument("--eval-episodes", type=int, default=10)
+    ap.add_argument("--stat", default="captures", help="the task's success statistic (Turnplate: turned)")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    runs, _ = find_runs([args.sweep])
+    arms: dict[str, list] = {a: [] for a in ARMS}
+    for r in runs:
+        label = arm_of(r.config)
+        if label is not None and r.complete:
+            arms[label].append(r)
+    if args.evaluate:
+        for rs in arms.values():
+            for r in rs:
+                evaluate_final(r, args.eval_seed, args.eval_episodes)
+    settings = {(r.config["env"], r.config["agents"], r.config["steps"]) for rs in arms.values() for r in rs}
+    if len(settings) != 1:
+        raise SystemExit(f"error: expected the runs of one setting and budget, found {sorted(settings)}")
+    env, agents, steps = settings.pop()
+    last = steps // 3  # the spec's "last 20,000 steps" of 60,000; 10,000 of Turnplate's 30,000
+
+    rows, finals = [], {}
+    for label, rs in arms.items():
+        if not rs:
+            continue
+        first = [curve(r, "env_steps", "eval/return_mean")[1][0] for r in rs]
+        final = [final_value(r, "eval/return_mean", "metrics") for r in rs]
+        finals[label] = final
+        t, _, p_two = welch(final, first)
+        row = {"arm": label, "seeds": len(rs), "first": mean_se(first), "final": mean_se(final),
+               "above_first_p": p_two / 2 if t > 0 else 1 - p_two / 2 if not math.isnan(t) else math.nan,
+               "final_eval_captures": mean_se([final_value(r, f"eval/{args.stat}", "metrics") for r in rs]),
+               "captures_all": mean_se([mean_between(r, f"train/{args.stat}", 0, steps) for r in rs]),
+               "captures_last": mean_se([mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]),
+               "action_std": mean_se([mean_between(r, "explore/action_std", 0, steps) for r in rs]),
+               "corr": mean_se([mean_between(r, "explore/corr", 0, steps) for r in rs]),
+               "corr_last": mean_se([mean_between(r, "explore/corr", steps - last, steps) for r in rs])}
+        fle_arm = rs[0].config["algo"].startswith("fle")
+        row["eval_a"] = mean_se([eval_file(r, "eval_sample.json" if fle_arm else "eval_policy.json") for r in rs])
+        row["eval_mean"] = mean_se([eval_file(r, "eval_mean.json") for r in rs]) if fle_arm else (math.nan, math.nan)
+        rows.append(row)
+
+    tests = []
+    for name, a, b in PLANNED:
+        if a in finals and b in finals:
+            tests.append((name, a, b, compare(finals[a], finals[b])))
+    adjust([c for *_, c in tests])
+
+    lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
+             f"`python scripts/coordinated_summary.py {args.sweep} --out {args.out}` from the runs of "
+             f"`configs/coordinated.yaml`; measured on {cpu_model()} (the summary; the runs' own machine is in "
+             "provenance.json). Mean ± s.e. over seeds. `final`: the last evaluation in metrics.csv (10 episodes; "
+             "baselines without noise, FLE with sampled z_g), `p above first`: Welch, one-sided, final against "
+             f"the first evaluation; `captures`: `{args.stat}` per training episode over the run and over its last "
+             f"{last:,} steps (`eval captures`: at the final evaluation); `std`, `corr`: what exploration added to the actions while training "
+             "(explore/action_std, explore/corr), over the run and (corr) its last rows; `eval@seed`: `fle eval` of "
+             f"the final checkpoint at seed {args.eval_seed}, the same episodes for every arm (FLE sampled; "
+             "`z_g = mu` beside it).", "",
+             "| arm | seeds | first | final | p above first | eval captures | captures (run) | captures (last) "
+             "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        lines.append(f"| {r['arm']} | {r['seeds']} | {fmt(*r['first'])} | {fmt(*r['final'])} | "
+                     f"{fmt_p(r['above_first_p'])} | {fmt(*r['final_eval_captures'])} | {fmt(*r['captures_all'])} | "
+                     f"{fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
+                     f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} |")
+    lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
+              "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
+              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, a, b, c in tests:
+        diff = np.mean(finals[a]) - np.mean(finals[b])
+        lines.append(f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
+                     f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
+    (out / "comparisons.md").write_text("\n".join(lines) + "\n")
+    (out / "comparisons.json").write_text(json.dumps({
+        "env": env, "agents": agents, "steps": steps, "arms": rows,
+        "finals": finals, "tests": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in tests]},
+        indent=1, default=float) + "\n")
+
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(16, 4.5))
+    for ax, (col, title) in zip(axes, [("eval/return_mean", "evaluation return (baselines noise-free, FLE sampled z_g)"),
+                                       (f"train/{args.stat}", f"{args.stat} per training episode"),
+                                       ("explore/corr", "cross-agent correlation of exploration")]):
+        for i, (label, rs) in enumerate(arms.items()):
+            b = band(rs, "env_steps", col) if rs else None
+            if b is None:
+                continue
+            x, mean, se = b
+            ax.plot(x, mean, color=f"C{i}", label=label)
+            ax.fill_between(x, mean - se, mean + se, color=f"C{i}", alpha=0.2, linewidth=0)
+        ax.set_title(title, fontsize=9)
+        ax.set_xlabel("env steps")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{env}, N = {agents}: mean ± s.e. over seeds", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out / f"curves_{env}_n{agents}.png", dpi=110)
+    print((out / "comparisons.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""The wall before the cure (issue 28): what each exploration scheme finds with a zero or an
+untrained policy, on Waterworld (exact joint capture), Turnplate and Two Cars, through `fle probe`'s
+own function. Writes a Markdown table and the probes' summaries as JSON.
+
+    python scripts/exploration_wall.py --out results/coordinated
+
+Every row is one `fle probe ENV --agents N --episodes E --seed 0 ...` (its arguments in the
+table), so any row can be rerun alone from the command line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+from fle.probe import probe
+from fle.system import cpu_model
+from fle.training import make_config
+
+# (env, agents, episodes, the task statistic that says the reward was found)
+SETTINGS = [("waterworld", 2, 16, "captures"), ("waterworld", 5, 16, "captures"),
+            ("waterworld", 10, 16, "captures"), ("turnplate", 5, 512, "turned"),
+            ("turnplate", 10, 512, "turned"), ("two_cars", 2, 512, "passed")]
+COORDINATED = {"mi_coef": 1.0, "latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003}
+# (label, scheme, algo, settings)
+SCHEMES = [
+    ("zero policy + independent OU", "ou", "maddpg", {"ou_corr": 0.0}),
+    ("zero policy + OU, rho 0.5", "ou", "maddpg", {"ou_corr": 0.5}),
+    ("zero policy + broadcast OU", "ou", "maddpg", {"ou_corr": 1.0}),
+    ("MADDPG, independent OU", "algo", "maddpg", {}),
+    ("MADDPG, broadcast OU", "algo", "maddpg", {"ou_corr": 1.0}),
+    ("MADDPG, broadcast OU, out_init 0.003", "algo", "maddpg", {"ou_corr": 1.0, "out_init": 0.003}),
+    ("FLE (paper's text)", "algo", "fle", {}),
+    ("FLE, latent_corr 0.85", "algo", "fle", {"latent_corr": 0.85}),
+    ("FLE, latent_skip 0.5 (white eps)", "algo", "fle", {"latent_skip": 0.5, "out_init": 0.003}),
+    ("FLE, latent_skip 0.5 + latent_corr 0.85", "algo", "fle", {"latent_skip": 0.5, "latent_corr": 0.85}),
+    ("FLE coordinated (skip + corr + out_init)", "algo", "fle", COORDINATED),
+]
+
+
+def command(env, n, episodes, scheme, algo, sets) -> str:
+    parts = [f"fle probe {env} --agents {n} --episodes {episodes} --explore {scheme}"]
+    if scheme == "algo":
+        parts.append(f"--algo {algo}")
+    parts += [f"--set {k}={v}" for k, v in sets.items()]
+    return " ".join(parts)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", required=True, help="folder for wall.md and wall.json")
+    args = ap.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows, t0 = [], time.time()
+    for env, n, episodes, stat in SETTINGS:
+        for label, scheme, algo, sets in SCHEMES:
+            cfg = make_config({"env": env, "agents": n, "algo": algo, "seed": 0, "algo_defaults": False}, sets)
+            summary = probe(cfg, scheme, episodes, seed=0)["summary"]
+            rows.append({"env": env, "agents": n, "episodes": episodes, "stat": stat, "label": label,
+                         "command": command(env, n, episodes, scheme, algo, sets), "summary": summary})
+            s = summary
+            print(f"{env} N={n} {label}: {stat} {s[stat][0]:.3g}, std {s['action_std'][0]:.3f}, "
+                  f"corr {s['corr'][0]:.3f}", flush=True)
+    machine = cpu_model()
+    (out / "wall.json").write_text(json.dumps({"machine": machine, "seconds": round(time.time() - t0), "rows": rows},
+                                              indent=1) + "\n")
+    lines = ["# The wall: what each exploration scheme finds before any training", "",
+             "`python scripts/exploration_wall.py --out results/coordinated` (`fle probe`, seed 0, the paper env "
+             "preset; every FLE and MADDPG row an untrained learner at the `cpu` preset, `algo_defaults: false`). "
+             "Mean ± s.e. over the episodes; `found` is the task's own success statistic per episode (Waterworld: "
+             "joint captures; Turnplate: share of episodes that turned the plate; Two Cars: share of pairs that "
+             "passed); `std` and `corr` are what exploration adds to the action (docs/exploration.md). "
+             f"Measured on {machine}, {time.time() - t0:.0f} s for all rows.", ""]
+    for env, n, episodes, stat in SETTINGS:
+        lines += [f"## {env}, N = {n} ({episodes} episodes; found = {stat})", "",
+                  "| exploration | found | return | std | corr |", "| --- | --- | --- | --- | --- |"]
+        for r in rows:
+            if (r["env"], r["agents"]) != (env, n):
+                continue
+            s = r["summary"]
+            lines.append(f"| {r['label']} | {s[stat][0]:.3g} ± {s[stat][1]:.2g} | {s['return'][0]:.4g} ± "
+                         f"{s['return'][1]:.2g} | {s['action_std'][0]:.3f} | {s['corr'][0]:.3f} |")
+        lines.append("")
+    (out / "wall.md").write_text("\n".join(lines))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

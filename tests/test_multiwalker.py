@@ -43,6 +43,85 @@ def test_paper_preset_follows_the_spec():
     p = paper_preset(2)
     assert p["shared_reward"] is False and p["fall_reward"] == -100.0 and p["terminate_reward"] == -100.0
     assert p["agent_id"] is True and p["terrain_length"] == int(700 * 2 / 8)
+    # the first author's reward (config_walker.yaml, envs/multi_walker.py)
+    assert p["forward_reward"] == 10.0 and p["progress_reward"] == 1.0 and p["fall_penalty"] == "faller"
+    assert p["remove_on_fall"] is False
+
+
+def _bodies(sim):
+    """Each walker's hull x and angle and the package's x, read from the Box2D bodies."""
+    return (np.array([w.hull.position.x for w in sim.walkers]), np.array([w.hull.angle for w in sim.walkers]),
+            sim.package.position.x)
+
+
+@pytest.mark.parametrize("seed,ends_in", [(0, "fall"), (24, "drop")])
+def test_paper_preset_reward_is_the_authors_computed_by_hand(seed, ends_in):
+    # The first author's envs/multi_walker.py, step(): each walker's own 130 * x / SCALE minus
+    # 5 * |hull angle|, as a difference per step; plus forward_reward * 130 * package x / SCALE,
+    # as a difference, to every walker; fall_reward to the walker that fell only; drop_reward
+    # (our terminate_reward) to every walker when the package drops. SCALE = 30.
+    env = make_env("multiwalker", 2, preset="paper")
+    env.reset(seed=seed)
+    sim = env.unwrapped.env
+    rng = np.random.default_rng(seed)
+    for _ in range(300):
+        x0, angle0, package0 = _bodies(sim)
+        _, rew, term, trunc, _ = env.step({a: rng.uniform(-1, 1, 4).astype(np.float32) for a in env.agents})
+        x1, angle1, package1 = _bodies(sim)
+        fell = np.asarray(sim.fallen_walkers, bool)
+        dropped = sim.game_over or package1 < 0
+        by_hand = (130 * (x1 - x0) / 30 - 5 * (np.abs(angle1) - np.abs(angle0))
+                   + 10.0 * 130 * (package1 - package0) / 30 - 100.0 * fell - 100.0 * dropped)
+        got = np.array([rew["walker_0"], rew["walker_1"]])
+        np.testing.assert_allclose(got, by_hand, rtol=0, atol=1e-9)
+        if any(term.values()) or any(trunc.values()):
+            break
+    assert any(term.values())
+    if ends_in == "fall":  # one walker fell: it alone pays, the other's reward is its progress
+        assert fell.sum() == 1 and not dropped and got[~fell][0] > -10 and got[fell][0] < -90
+    else:  # the package dropped, nobody fell: every walker pays
+        assert dropped and not fell.any() and (got < -90).all()
+
+
+def test_default_settings_give_pettingzoos_reward_unchanged():
+    import warnings
+
+    from fle.envs.multiwalker import MultiWalkerVec, _multiwalker_module
+    from fle.envs.registry import get_env_spec, resolve_settings
+
+    s = resolve_settings(get_env_spec("multiwalker"), 2, "default", {})
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        raw = _multiwalker_module().parallel_env(n_walkers=2)  # PettingZoo's own defaults
+    ours = make_env("multiwalker", 2)
+    assert ours.reward_terms is None
+    vec = MultiWalkerVec(s, 2, 1, 0)
+    vec.reset(seed=0)
+    episode_seed = int(vec._episode_seed[0])  # the batch draws its copy's episode seed
+    raw.reset(seed=episode_seed)
+    ours.reset(seed=episode_seed)
+    rng = np.random.default_rng(5)
+    for t in range(300):
+        act = {a: rng.uniform(-1, 1, 4).astype(np.float32) for a in raw.agents}
+        _, r_raw, te, tr, _ = raw.step(act)
+        _, r_ours, _, _, _ = ours.step(act)
+        r_vec = vec.step(np.stack([act[a] for a in vec.possible_agents])[None]).reward[0]
+        assert r_ours == {a: float(r) for a, r in r_raw.items()}
+        assert np.array_equal(r_vec, np.array([r_raw[a] for a in vec.possible_agents], np.float32))
+        if any(te.values()) or any(tr.values()):
+            break
+    assert any(te.values()) and min(r_raw.values()) <= -100  # a fall, PettingZoo's team penalty
+
+
+def test_reward_settings_are_checked():
+    from fle.fields import ConfigError
+
+    with pytest.raises(EnvError, match="remove_on_fall=false"):
+        make_env("multiwalker", 2, progress_reward=1.0)
+    with pytest.raises(ConfigError, match="env.fall_penalty"):
+        make_env("multiwalker", 2, fall_penalty="walker")
+    with pytest.raises(ConfigError, match="env.progress_reward"):
+        make_env("multiwalker", 2, progress_reward=-1.0, remove_on_fall=False)
 
 
 def test_degenerate_terrain_is_refused():
@@ -89,6 +168,8 @@ def test_worker_processes_give_the_same_batch():
 
 @pytest.mark.parametrize("preset,over", [
     ("paper", {"max_cycles": 40}),                      # local rewards, agent id, time limits
+    ("paper", {}),                                      # the author's reward through falls
+    ("default", {"progress_reward": 1.0, "fall_penalty": "faller", "remove_on_fall": False}),  # shared
     ("default", {"max_cycles": 60}),                    # shared reward, falls with -10 extra
     ("default", {"terminate_on_fall": False, "max_cycles": 50}),  # a fallen walker is removed
 ])

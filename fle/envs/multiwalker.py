@@ -6,12 +6,20 @@ setting needs: reaching ``max_cycles`` must be a *truncation*, so that the criti
 the time limit (Eq. 7). v10 reports it so; v9 reports a *termination*, which the adapter then
 rewrites, and only then. The adapter can also append a one-hot agent id to each walker's
 observation, as the first author's configuration did.
+
+The reward is PettingZoo's by default. Two settings turn it into the first author's (their
+``envs/multi_walker.py`` in ``ShawnLue/MA_Control``): ``progress_reward``, each walker's own
+forward progress in its reward, and ``fall_penalty``, who pays for a fall. :class:`RewardTerms`
+computes what they change from the simulation's Box2D bodies after each step and adds it to
+PettingZoo's reward; with both at their defaults it is not built and PettingZoo's reward passes
+through untouched.
 """
 
 from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 from gymnasium import spaces
@@ -25,6 +33,11 @@ from fle.versions import MINIMUM, DependencyError, installed, require
 # Smallest non-degenerate terrain per walker count, measured on PettingZoo 1.27: shorter
 # terrains start the package past the finish line and every episode lasts one step.
 MIN_TERRAIN = {1: 25, 2: 25, 3: 30, 4: 40}
+
+# Box2D units per reward point of forward progress: PettingZoo's package term is
+# forward_reward * 130 * x / SCALE (multiwalker_base.py, SCALE = 30), the author's walker term
+# 130 * x / SCALE; progress_reward weighs a walker's progress in the same unit.
+PROGRESS_PER_X = 130 / 30.0
 
 
 @dataclass(frozen=True)
@@ -51,39 +64,102 @@ def multiwalker_release(name: str | None = None) -> MultiWalkerRelease:
 class MultiWalkerSettings:
     position_noise: float = F(1e-3, "Noise on the walkers' initial positions.", min=0.0)
     angle_noise: float = F(1e-3, "Noise on the walkers' initial angles.", min=0.0)
-    forward_reward: float = F(1.0, "Reward for moving the package forward (paper: +1).")
-    terminate_reward: float = F(-100.0, "Reward to every walker when the package drops or a walker falls (paper: -100).")
-    fall_reward: float = F(-10.0, "Extra reward to a walker that falls.")
+    forward_reward: float = F(1.0, "Weight of the package's progress, forward_reward * 130 * dx / 30 to every "
+                                   "walker per step (paper: +1; first author's config: 10).")
+    progress_reward: float = F(0.0, "Weight of each walker's own progress in its own reward, progress_reward * 130 * "
+                                    "dx / 30 per step of its hull (PettingZoo: 0; first author: 1). Needs "
+                                    "remove_on_fall false.", min=0.0)
+    fall_penalty: Literal["team", "faller"] = F(
+        "team", "Who pays for a fall: 'team' (PettingZoo) fall_reward to the walker that fell and terminate_reward "
+                "to every walker (to the fallen one alone without terminate_on_fall); 'faller' (first author) "
+                "fall_reward to the walker that fell, nothing else. A package drop costs every walker "
+                "terminate_reward in both.")
+    terminate_reward: float = F(-100.0, "Reward to every walker when the package drops, and for a fall as "
+                                        "fall_penalty says (paper: -100).")
+    fall_reward: float = F(-10.0, "Reward to a walker that falls (first author: -100).")
     shared_reward: bool = F(True, "Every walker gets the team mean reward (paper: false, local rewards).")
     terminate_on_fall: bool = F(True, "One walker falling ends the episode for all.")
-    remove_on_fall: bool = F(True, "A fallen walker is removed (only without terminate_on_fall).")
+    remove_on_fall: bool = F(True, "A fallen walker's body is removed (PettingZoo does so with terminate_on_fall "
+                                   "too, after the step's reward).")
     terrain_length: int = F(200, "Terrain length in terrain steps; 'auto' rule in the paper preset.", min=1)
     max_cycles: int = F(500, "Steps per episode; reaching it is a truncation.", min=1)
     agent_id: bool = F(False, "Append a one-hot agent id to each observation (paper preset: true).")
 
 
 def paper_preset(n_agents: int) -> dict:
-    """The first author's configuration (see docs/environments.md for every deviation)."""
+    """The paper's setting with the first author's reward (``config_walker.yaml`` and
+    ``envs/multi_walker.py``); docs/environments.md gives each value's source and every deviation."""
     return {
-        "shared_reward": False, "forward_reward": 1.0, "terminate_reward": -100.0,
-        "fall_reward": -100.0, "terminate_on_fall": True, "position_noise": 0.0, "angle_noise": 0.0,
-        "agent_id": True, "max_cycles": 300,
+        "shared_reward": False, "forward_reward": 10.0, "progress_reward": 1.0, "fall_penalty": "faller",
+        "terminate_reward": -100.0, "fall_reward": -100.0, "terminate_on_fall": True,
+        # The author's env never removes a walker; the fall ends the episode anyway, and the body
+        # stays readable for the fallen walker's progress on that step.
+        "remove_on_fall": False,
+        "position_noise": 0.0, "angle_noise": 0.0, "agent_id": True, "max_cycles": 300,
         # MADRL's rule int(700 * n / 8): the paper's "20" is degenerate in PettingZoo's units.
         "terrain_length": max(int(700 * n_agents / 8), MIN_TERRAIN.get(n_agents, 40)),
     }
 
 
+class RewardTerms:
+    """What ``progress_reward`` and ``fall_penalty`` change in PettingZoo's reward, per walker and
+    step, read from the simulation (``MultiWalkerEnv``) after its step; :meth:`reset` after each
+    of its resets. PettingZoo's own terms (the package's progress, each walker's hull-angle
+    change, fall_reward, terminate_reward) stay as it computes them; the same sharing
+    (``shared_reward``) is applied to what is added, so the sum is the reward of the settings."""
+
+    def __init__(self, settings: MultiWalkerSettings):
+        self.progress_reward = settings.progress_reward
+        self.faller_pays = settings.fall_penalty == "faller"
+        self._x = None
+
+    @staticmethod
+    def wanted(settings: MultiWalkerSettings) -> bool:
+        return settings.progress_reward != 0.0 or settings.fall_penalty != "team"
+
+    def reset(self, sim) -> None:
+        self._x = self._hull_x(sim)
+
+    def after_step(self, sim) -> np.ndarray:
+        x = self._hull_x(sim)
+        added = self.progress_reward * PROGRESS_PER_X * (x - self._x)
+        self._x = x  # the next step's progress starts here
+        if self.faller_pays:
+            added = added - self._charged_for_falls(sim)
+        return added.mean() * (1.0 - sim.local_ratio) + added * sim.local_ratio  # PettingZoo's sharing
+
+    def _hull_x(self, sim) -> np.ndarray:
+        if self.progress_reward == 0.0:
+            return np.zeros(sim.n_walkers)
+        return np.array([w.hull.position.x for w in sim.walkers])
+
+    @staticmethod
+    def _charged_for_falls(sim) -> np.ndarray:
+        """The terminate_reward that PettingZoo charged this step for falls, not for a drop
+        (``multiwalker_base.MultiWalkerEnv.scroll_subroutine``): to every walker when a fall ends
+        the episode and the package did not drop too; to each fallen walker without
+        terminate_on_fall."""
+        fallen = np.asarray(sim.fallen_walkers, bool)
+        if not sim.terminate_on_fall:
+            return sim.terminate_reward * fallen.astype(np.float64)
+        dropped = sim.game_over or sim.package.position.x < 0
+        return np.full(sim.n_walkers, sim.terminate_reward if fallen.any() and not dropped else 0.0)
+
+
 class MultiWalkerAdapter(BaseParallelWrapper):
-    """Time limit as truncation, optional one-hot id. A PettingZoo ParallelEnv itself.
+    """Time limit as truncation, optional one-hot id, the settings' reward terms. A PettingZoo
+    ParallelEnv itself.
 
     ``fix_time_limit`` (v9 only) rewrites the time limit into what v10 reports natively: every
     walker still in the game truncated, terminated only where its own episode ended on that step
-    (a fall, the package dropped, the end of the terrain)."""
+    (a fall, the package dropped, the end of the terrain). ``reward_terms``, when given, are added
+    to PettingZoo's rewards."""
 
-    def __init__(self, env, agent_id: bool, fix_time_limit: bool):
+    def __init__(self, env, agent_id: bool, fix_time_limit: bool, reward_terms: RewardTerms | None = None):
         super().__init__(env)
         self._agent_id = agent_id
         self._fix_time_limit = fix_time_limit
+        self.reward_terms = reward_terms
         self._ids = {a: np.eye(len(env.possible_agents), dtype=np.float32)[i]
                      for i, a in enumerate(env.possible_agents)}
 
@@ -108,14 +184,19 @@ class MultiWalkerAdapter(BaseParallelWrapper):
 
     def reset(self, seed=None, options=None):
         obs, infos = self.env.reset(seed=seed, options=options)
+        if self.reward_terms is not None:
+            self.reward_terms.reset(self.env.unwrapped.env)
         return self._obs(obs), infos
 
     def step(self, actions):
         obs, rew, term, trunc, infos = self.env.step(actions)
         base = self.env.unwrapped.env
+        index = self.env.unwrapped.agent_name_mapping
+        if self.reward_terms is not None:
+            added = self.reward_terms.after_step(base)
+            rew = {a: r + added[index[a]] for a, r in rew.items()}
         if self._fix_time_limit and base.frames >= base.max_cycles:
             # v9 marks the time limit as a termination of every walker; it is a truncation.
-            index = self.env.unwrapped.agent_name_mapping
             term = {a: bool(base.last_dones[index[a]]) for a in term}
             trunc = {a: True for a in term}
         return self._obs(obs), {a: float(r) for a, r in rew.items()}, term, trunc, infos
@@ -139,6 +220,7 @@ class MultiWalkerVec(PettingZooVec):
                  first_index: int = 0):
         super().__init__(lambda: make_multiwalker(settings, n_agents), n_envs, seed, first_index)
         self._sims = [env.unwrapped.env for env in self.envs]
+        self._terms = [env.reward_terms for env in self.envs]  # reset by the adapter's reset
         self._ids = np.eye(n_agents, dtype=np.float32) if settings.agent_id else None
 
     def _step_one(self, k: int, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool]:
@@ -148,7 +230,10 @@ class MultiWalkerVec(PettingZooVec):
         obs = np.asarray(sim.last_obs, np.float32).reshape(n, -1)
         if self._ids is not None:
             obs = np.concatenate([obs, self._ids], 1)
-        rew = np.asarray(sim.last_rewards, np.float64).astype(np.float32)
+        rew = np.asarray(sim.last_rewards, np.float64)
+        if self._terms[k] is not None:
+            rew = rew + self._terms[k].after_step(sim)
+        rew = rew.astype(np.float32)
         if any(sim.last_dones):
             return obs, rew, True, False  # a walker's own episode ended, at the time limit too
         return obs, rew, False, sim.frames >= sim.max_cycles  # the time limit: a truncation
@@ -175,11 +260,17 @@ def make_multiwalker(settings: MultiWalkerSettings, n_agents: int) -> MultiWalke
             f"env.terrain_length: {settings.terrain_length} is degenerate for {n_agents} walkers (the package "
             f"starts past the finish); use at least {MIN_TERRAIN.get(n_agents, 40)}"
         )
-    kwargs = {k: getattr(settings, k) for k in settings.__dataclass_fields__ if k != "agent_id"}
+    if settings.progress_reward != 0.0 and settings.remove_on_fall:
+        raise EnvError("env.progress_reward needs env.remove_on_fall=false: PettingZoo removes a fallen walker's "
+                       "body before its progress on that step can be read")
+    ours = ("agent_id", "progress_reward", "fall_penalty")
+    kwargs = {k: getattr(settings, k) for k in settings.__dataclass_fields__ if k not in ours}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         env = _multiwalker_module().parallel_env(n_walkers=n_agents, render_mode="rgb_array", **kwargs)
-    return MultiWalkerAdapter(env, settings.agent_id, fix_time_limit=not release.reports_time_limit_as_truncation)
+    terms = RewardTerms(settings) if RewardTerms.wanted(settings) else None
+    return MultiWalkerAdapter(env, settings.agent_id, fix_time_limit=not release.reports_time_limit_as_truncation,
+                              reward_terms=terms)
 
 
 register_env(EnvSpec(

@@ -34,8 +34,8 @@ SCHEMES = [
     ("MADDPG, broadcast OU, out_init 0.003", "algo", "maddpg", {"ou_corr": 1.0, "out_init": 0.003}),
     ("FLE (paper's text)", "algo", "fle", {}),
     ("FLE, latent_corr 0.85", "algo", "fle", {"latent_corr": 0.85}),
-    ("FLE, latent_skip 0.5 (white eps)", "algo", "fle", {"latent_skip": 0.5, "out_init": 0.003}),
-    ("FLE, latent_skip 0.5 + latent_corr 0.85", "algo", "fle", {"latent_skip": 0.5, "latent_corr": 0.85}),
+    ("FLE, latent_skip 0.5 + out_init 0.003 (eps white)", "algo", "fle", {"latent_skip": 0.5, "out_init": 0.003}),
+    ("FLE, latent_skip 0.5 + latent_corr 0.85 (no out_init)", "algo", "fle", {"latent_skip": 0.5, "latent_corr": 0.85}),
     ("FLE coordinated (skip + corr + out_init)", "algo", "fle", COORDINATED),
 ]
 

@@ -27,7 +27,7 @@ class Config:
     # 3 seeds, README). FLE does not learn it reliably at that budget (docs/latent.md).
     env: str = F("two_cars", "Environment name (see `fle list`), or 'pettingzoo:<module path>'.")
     agents: int = F(2, "Number of agents.", min=1)
-    algo: str = F("maddpg", "Algorithm: fle, fle_indep, maddpg or ps_ddpg (see `fle list`).")
+    algo: str = F("maddpg", "Algorithm, a name `fle list` shows.")
     preset: str = F("cpu", "Hyperparameter preset: 'cpu' (default, small and fast) or 'paper'.")
     algo_defaults: bool = F(True, "Use the algorithm's own defaults (`fle list`; fle's are the latent study's "
                             "choice, docs/latent.md); false: the fields' own, for fle FLE as the paper's text "
@@ -107,9 +107,9 @@ class Config:
                            "action, every W_i starting as one matrix with columns of norm latent_skip, so that "
                            "z_g moves the team's actions together from the first step (docs/exploration.md); "
                            "0: off (paper).", min=0.0)
-    ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion, MADDPG / PS-DDPG (paper: 0.15).", min=0.0)
-    ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck noise scale, MADDPG / PS-DDPG (paper: 0.2).", min=0.0)
-    ou_corr: float = F(0.0, "Correlation of the OU noise across agents, MADDPG / PS-DDPG: each agent's noise is "
+    ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion of the baselines' noise (paper: 0.15).", min=0.0)
+    ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck scale of the baselines' action noise (paper: 0.2).", min=0.0)
+    ou_corr: float = F(0.0, "Correlation of the baselines' OU noise across agents: each agent's noise is "
                        "sqrt(1 - ou_corr) of its own process plus sqrt(ou_corr) of one the team shares; 0 independent "
                        "(paper), 1 one process broadcast to every agent.", min=0.0, max=1.0)
     replay_float16: bool = F(False, "Store observations as float16 in the replay buffer (halves its memory).")
@@ -246,7 +246,7 @@ def validate(cfg: Config) -> Config:
         raise ConfigError("latent_corr: got 1.0, must be < 1 (a latent that never changes is latent_hold: 0)")
     if cfg.agent_updates == "sequential" and cfg.algo == "ps_ddpg":
         raise ConfigError("agent_updates: 'sequential' steps each agent's own actor in turn; ps_ddpg has one "
-                          "shared actor and local critics: use 'joint'")
+                          "shared actor and one shared critic: use 'joint'")
     if not (cfg.device in ("auto", "cpu", "cuda") or cfg.device.startswith("cuda:")):
         raise ConfigError(f"device: got {cfg.device!r}, expected auto, cpu, cuda or cuda:N")
     return cfg

@@ -231,3 +231,83 @@ def test_ps_ddpg_shares_one_actor_and_a_local_critic():
     assert learner.actor.n_groups == 1 and learner.critic.n_groups == 1
     assert learner.actor.weights[0].shape[1] == OBS + N  # own observation + agent index
     assert learner.critic.weights[0].shape[1] == OBS + ACT
+
+
+# -- independent DDPG: per-agent actors and per-agent local critics Q_i(o_i, a_i) -----------------
+def group_norms(net, grad):
+    """``[n_groups]``: the norm of each group's part of a gradient of ``net.flat``."""
+    sq = sum(v.pow(2).sum(tuple(range(1, v.dim()))) for part in net.split(grad) for v in part)
+    return sq.sqrt()
+
+
+def test_iddpg_has_an_actor_and_a_local_critic_per_agent():
+    learner = make("iddpg")
+    assert learner.actor.n_groups == N and learner.critic.n_groups == N
+    assert learner.actor.weights[0].shape[1] == OBS  # no agent index: the actors are not shared
+    assert learner.critic.weights[0].shape[1] == OBS + ACT  # (o_i, a_i) alone
+    assert learner.per_agent_nets() == [learner.actor] and learner.shared_modules() == []
+
+
+@pytest.mark.parametrize("which", ["q", "q_own", "q_one"])
+def test_iddpg_critic_i_reads_only_agent_is_observation_and_action(which):
+    learner = make("iddpg")
+    b = batch()
+    obs, act = b.obs.clone().requires_grad_(True), b.act.clone().requires_grad_(True)
+    for i in range(N):
+        if which == "q":
+            q_i = learner.q(learner.critic, obs, act)[:, i]
+        elif which == "q_own":  # the actor update's: agent i's recomputed action, the others' stored
+            q_i = learner.q_own(obs, b.act, act)[:, i]
+        else:  # the sequential update's: critic i alone
+            q_i = learner.q_one(i, obs, act)[:, 0]
+        d_obs, d_act, d_critic = torch.autograd.grad(q_i.sum(), [obs, act, learner.critic.flat])
+        others = [j for j in range(N) if j != i]
+        assert d_obs[:, others].abs().sum() == 0 and d_act[:, others].abs().sum() == 0
+        assert d_obs[:, i].abs().sum() > 0 and d_act[:, i].abs().sum() > 0
+        # and through critic i's own weights alone
+        norms = group_norms(learner.critic, d_critic)
+        assert norms[i] > 0 and norms[others].sum() == 0
+
+
+def test_iddpg_actor_i_gradient_comes_from_q_i_alone():
+    """Eq. 8 with local critics: -Q_i(o_i, pi_i(o_i)) reaches actor i and only actor i, and no
+    other critic's value reaches actor i."""
+    learner = make("iddpg")
+    b = batch()
+    new_act, _ = learner.policy(b.obs, update=True)
+    q_pi = learner.q_own(b.obs, b.act, new_act)
+    for i in range(N):
+        d_actor = torch.autograd.grad(q_pi[:, i].sum(), learner.actor.flat, retain_graph=True)[0]
+        norms = group_norms(learner.actor, d_actor)
+        assert norms[i] > 0 and sum(norms[j] for j in range(N) if j != i) == 0
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+def test_iddpg_update_of_actor_i_ignores_the_other_critics(agent_updates):
+    """Through ``update()``: changing critics j != 0 (before an update whose critic step is all
+    but zero) leaves actor 0's step exactly as it was, and changes every other actor's."""
+    common = {"critic_lr": 1e-12, "grad_clip": None, "agent_updates": agent_updates, "agent_batch": "shared"}
+    plain, changed_critics = make("iddpg", **common), make("iddpg", **common)
+    with torch.no_grad():
+        for part in changed_critics.critic.split(changed_critics.critic.flat):
+            for v in part:
+                v[1:] += 0.5 * torch.randn_like(v[1:])
+    plain.update(batch())
+    changed_critics.update(batch())
+    a, b = plain.actor.split(plain.actor.flat), changed_critics.actor.split(changed_critics.actor.flat)
+    for x, y in zip((v for part in a for v in part), (v for part in b for v in part)):
+        assert torch.equal(x[0], y[0])
+    assert any(not torch.allclose(x[1:], y[1:]) for x, y in zip(a[0], b[0]))
+
+
+def test_iddpg_explores_with_ou_noise_shared_by_ou_corr():
+    """The baselines' OU noise, ou_corr included: with ou_corr = 1 every agent draws the same."""
+    learner = make("iddpg", ou_corr=1.0)
+    learner.start_exploring(4, np.random.default_rng(0))
+    noise = learner.noise.sample()  # [n_envs, N, act_dim]
+    assert np.abs(noise).sum() > 0
+    assert np.allclose(noise[:, 0], noise[:, 1]) and np.allclose(noise[:, 1], noise[:, 2])
+    learner = make("iddpg")
+    learner.start_exploring(4, np.random.default_rng(0))
+    noise = learner.noise.sample()
+    assert not np.allclose(noise[:, 0], noise[:, 1])  # ou_corr = 0: each agent its own

@@ -343,15 +343,16 @@ def test_sequential_agent_sees_the_partner_already_stepped():
     assert g == 0 and torch.allclose(x[:, :N * OBS], b.obs[:B].reshape(B, -1))  # agent 1 on its own batch
 
 
+@pytest.mark.parametrize("algo", ["maddpg", "iddpg"])
 @pytest.mark.parametrize("preact_l2", [0.0, 0.1])
-def test_sequential_with_batch_partners_equals_joint(preact_l2):
-    """Where the order cannot matter (partners from the batch, one batch), agents stepped in turn
-    with their own Adam state must give the joint update exactly, over several updates (step
-    counts, moments and the untouched groups included), with each actor's own pre-activation
-    penalty too."""
+def test_sequential_with_batch_partners_equals_joint(preact_l2, algo):
+    """Where the order cannot matter (partners from the batch, one batch; for independent DDPG's
+    local critics always), agents stepped in turn with their own Adam state must give the joint
+    update exactly, over several updates (step counts, moments and the untouched groups
+    included), with each actor's own pre-activation penalty too."""
     common = {"others_actions": "batch", "grad_clip": None, "actor_lr": 1e-2, "preact_l2": preact_l2}
-    joint = make("maddpg", **common)
-    seq = make("maddpg", agent_updates="sequential", agent_batch="shared", **common)
+    joint = make(algo, **common)
+    seq = make(algo, agent_updates="sequential", agent_batch="shared", **common)
     for k in range(3):
         joint.update(batch(seed=k))
         seq.update(batch(seed=k))
@@ -359,10 +360,12 @@ def test_sequential_with_batch_partners_equals_joint(preact_l2):
         assert torch.allclose(p, q, atol=1e-6)
 
 
-def test_sequential_own_batches_train_critic_i_on_batch_i_alone():
+@pytest.mark.parametrize("algo", ["maddpg", "iddpg"])
+def test_sequential_own_batches_train_critic_i_on_batch_i_alone(algo):
     """``agent_batch: own``: critic i's step (Eq. 7) is the joint code's step on batch i: its
-    rows, its rewards and its terminations."""
-    seq = make("maddpg", agent_updates="sequential", agent_batch="own", grad_clip=None)
+    rows, its rewards and its terminations (for a local critic, agent i's observations and
+    actions in batch i)."""
+    seq = make(algo, agent_updates="sequential", agent_batch="own", grad_clip=None)
     g = torch.Generator().manual_seed(5)
     rows = N * B
     done = (torch.rand(rows, generator=g) < 0.3).float()
@@ -370,7 +373,7 @@ def test_sequential_own_batches_train_critic_i_on_batch_i_alone():
                 torch.randn(rows, N, generator=g) * 3, torch.randn(rows, N, OBS, generator=g), done)
     seq.update(big)
     for i in range(N):
-        joint = make("maddpg", grad_clip=None)
+        joint = make(algo, grad_clip=None)
         part = slice(i * B, (i + 1) * B)
         joint.update(Batch(big.obs[part], big.act[part], big.rew[part], big.next_obs[part], big.done[part]))
         for name in ("critic", "critic_target"):

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from fle.algos.fle import FLE, FLEIndependent
-from fle.algos.maddpg import MADDPG, PSDDPG
+from fle.algos.maddpg import IDDPG, MADDPG, PSDDPG
 from fle.config import Config
 from fle.fields import ConfigError
 
@@ -77,6 +77,8 @@ for _spec in (
     AlgoSpec("fle_indep", FLEIndependent, "FLE without a shared latent: one eps per agent (Sec. 4.4)",
              FLE_DEFAULTS),
     AlgoSpec("maddpg", MADDPG, "MADDPG: per-agent actors, centralised critics, OU noise (Sec. 2.3)"),
-    AlgoSpec("ps_ddpg", PSDDPG, "Parameter-sharing DDPG: one actor with agent index, local critic (Sec. 4.2)"),
+    AlgoSpec("ps_ddpg", PSDDPG, "Parameter-sharing DDPG: one actor with agent index, one shared local critic "
+             "(Sec. 4.2's text)"),
+    AlgoSpec("iddpg", IDDPG, "Independent DDPG: per-agent actors, per-agent local critics Q_i(o_i, a_i), OU noise"),
 ):
     register_algo(_spec)

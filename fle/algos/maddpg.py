@@ -4,7 +4,8 @@ Actors ``pi_i(o_i)`` and centralised critics ``Q_i(s, a_1..a_N)`` are :class:`Gr
 batched pass serves every agent. ``s`` is the concatenation of all observations (Sec. 3.1).
 The class exposes the hooks that FLE (``fle.algos.fle``) overrides: how actions are computed for
 acting, for the target and for the actor update, and what the actor loss adds.
-PS-DDPG is this class with a shared actor and a local critic (``share_actor``, ``local_critic``).
+PS-DDPG is this class with a shared actor and one shared local critic, independent DDPG with a
+local critic per agent (``share_actor``, ``local_critic``).
 """
 
 from __future__ import annotations
@@ -148,8 +149,8 @@ def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_ac
 
 
 class MADDPG(nn.Module):
-    share_actor = False   # one actor for all agents (PS-DDPG)
-    local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG)
+    share_actor = False   # one actor for all agents (PS-DDPG), and one local critic if local_critic
+    local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG, independent DDPG)
     has_latent = False    # FLE: a commander and its latent z_g (diagnosed at every evaluation)
 
     def __init__(self, cfg: Config, n_agents: int, obs_dim: int, act_dim: int, device: torch.device):
@@ -158,8 +159,8 @@ class MADDPG(nn.Module):
         self.device = device
         groups = 1 if self.share_actor else n_agents
         self.actor = self.build_actor(groups)
-        if self.local_critic:
-            self.critic = make_mlp(cfg, 1, obs_dim + act_dim, cfg.critic_hidden, 1)
+        if self.local_critic:  # input (o_i, a_i); parameter sharing shares the critic with the actor
+            self.critic = make_mlp(cfg, groups, obs_dim + act_dim, cfg.critic_hidden, 1)
         else:  # input (s, a_1..a_N): the observations, then the actions
             self.critic = JointInputMLP(n_agents, n_agents * (obs_dim + act_dim), cfg.critic_hidden, 1,
                                         own_offset=n_agents * obs_dim, act_dim=act_dim, init=cfg.init,
@@ -241,6 +242,28 @@ class MADDPG(nn.Module):
         b = obs.shape[0]
         joint = torch.cat([obs.reshape(b, -1), batch_act.reshape(b, -1)], -1)
         return self.critic(joint, own_delta=new_act - batch_act).squeeze(-1)
+
+    def q_one(self, agent: int, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """``[B, 1]``: Q_i alone (``i = agent``) at the joint action ``act``, through its own
+        network only (a sequential actor update's step)."""
+        if self.local_critic:
+            return self.critic.group_forward(agent, torch.cat([obs[:, agent], act[:, agent]], -1))
+        b = obs.shape[0]
+        return self.critic.group_forward(agent, torch.cat([obs.reshape(b, -1), act.reshape(b, -1)], -1))
+
+    def q_per_batch(self, critic, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
+        """``[B, N]``: Q_i on batch i, for ``obs``, ``act`` ``[N * B, N, dim]`` holding N batches one
+        after the other (``agent_batch: own``); critic i reads only its own batch."""
+        n = self.n_agents
+        rows = obs.shape[0] // n
+        if self.local_critic:  # agent i's own observation and action from batch i: [N, B, dim]
+            def own(t):
+                return torch.diagonal(t.view(n, rows, n, -1), dim1=0, dim2=2).permute(2, 0, 1)
+
+            x = torch.cat([own(obs), own(act)], -1)
+        else:  # the joint input of batch i: [N, B, N * (obs_dim + act_dim)]
+            x = torch.cat([obs.reshape(n, rows, -1), act.reshape(n, rows, -1)], -1)
+        return critic.forward_groups(x).squeeze(-1).T
 
     # -- acting and exploring ------------------------------------------------------------------
     def start_exploring(self, n_envs: int, rng: np.random.Generator) -> None:
@@ -359,13 +382,10 @@ class MADDPG(nn.Module):
         reward = self.normalised_reward(batch.rew, reward_moments)
         with torch.no_grad():
             next_act, _ = self.policy(batch.next_obs, target=True)
-        if own:  # critic i on batch i: group-major inputs [N, B, in], one per critic
-            def joint(obs, act):
-                return torch.cat([obs.reshape(n, rows, -1), act.reshape(n, rows, -1)], -1)
-
+        if own:  # critic i on batch i: group-major inputs, one per critic
             with torch.no_grad():
-                q_next = self.critic_target.forward_groups(joint(batch.next_obs, next_act)).squeeze(-1).T
-            q = self.critic.forward_groups(joint(batch.obs, batch.act)).squeeze(-1).T  # [B, N]
+                q_next = self.q_per_batch(self.critic_target, batch.next_obs, next_act)
+            q = self.q_per_batch(self.critic, batch.obs, batch.act)  # [B, N]
             reward = torch.diagonal(reward.view(n, rows, n), dim1=0, dim2=2)  # agent i's reward in batch i
             done = batch.done.view(n, rows).T
         else:
@@ -388,8 +408,7 @@ class MADDPG(nn.Module):
             own_act, current, extras = self.own_policy(obs, i)
             partners = batch.act[part] if cfg.others_actions == "batch" else current
             joint_act = partners + eye[i] * (own_act.unsqueeze(1) - partners)  # a_i from actor i, with its gradient
-            x = torch.cat([obs.reshape(obs.shape[0], -1), joint_act.reshape(obs.shape[0], -1)], -1)
-            q_pi = self.critic.group_forward(i, x)  # [B, 1]: Q_i only
+            q_pi = self.q_one(i, obs, joint_act)  # [B, 1]: Q_i only
             a = actor_loss(q_pi)
             extra_loss, extra_logs = self.extra_actor_loss({**extras, "q_pi": q_pi, "obs": obs, "agent": i})
             self.actor_opt.zero_grad(set_to_none=True)
@@ -441,7 +460,7 @@ class MADDPG(nn.Module):
             nn.utils.clip_grad_norm_(list(m.parameters()), self.cfg.grad_clip)
 
     def clip_critic(self) -> None:
-        """The critics: one per agent, or one shared (PS-DDPG's local critic)."""
+        """The critics: one per agent (MADDPG, independent DDPG), or one shared (PS-DDPG's)."""
         per_agent = self.critic.n_groups == self.n_agents
         self.clip([self.critic] if per_agent else [], [] if per_agent else [self.critic])
 
@@ -531,8 +550,17 @@ def first_step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: 
 
 class PSDDPG(MADDPG):
     """Parameter-sharing DDPG (Sec. 4.2, Gupta et al. 2017): one actor for all agents, its input
-    including the agent's index, and one critic on the agent's own observation and action
-    (fully decentralised learning)."""
+    including the agent's index, and one critic Q(o_i, a_i) on the agent's own observation and
+    action, shared by all agents (fully decentralised learning; docs/design.md says how this
+    reads the paper's text)."""
 
     share_actor = True
+    local_critic = True
+
+
+class IDDPG(MADDPG):
+    """Independent DDPG: every agent its own actor pi_i(o_i) and its own local critic
+    Q_i(o_i, a_i), learning as if the other agents were part of the environment (the first
+    author's code's decentralised option; docs/design.md)."""
+
     local_critic = True

@@ -7,7 +7,8 @@
 # best of each row; `best: true` records it.
 #
 # Columns of the paper -> this project's algorithms: PS-DDPG -> ps_ddpg, MADDPG -> maddpg,
-# FLE -> fle, "FLE w/o sharing latent" -> fle_indep.
+# FLE -> fle, "FLE w/o sharing latent" -> fle_indep. PS-DDPG is the paper's text (one shared
+# policy with the agent's index), not independent DDPG (iddpg): docs/design.md says why.
 
 source: "Table 1 of the paper (Scalability Test), column 'Final Reward'"
 metric: final reward (average reward per episode in the final epoch)

@@ -11,7 +11,7 @@ import sys
 import pytest
 
 from conftest import TINY
-from fle.algos import algo_names
+from fle.algos import algo_names, latent_algos
 from fle.cli import main
 from fle.envs.registry import env_names, get_env_spec
 
@@ -242,7 +242,7 @@ def test_a_mistyped_or_missing_command_names_every_command(capsys, argv):
         assert f"unknown command '{argv[0]}'" in err and "did you mean" in err
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg"])
+@pytest.mark.parametrize("algo", [a for a in algo_names() if a not in latent_algos()])
 def test_eval_latent_on_a_run_without_a_latent_is_bad_input(tmp_path, capsys, algo):
     _, out = train(tmp_path, "two_cars", algo, steps=40)
     capsys.readouterr()

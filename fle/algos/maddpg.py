@@ -93,7 +93,7 @@ class OUNoise:
 
 class ExploreStats:
     """What exploration adds to the policy's action while collecting (the clipped OU noise of
-    MADDPG and PS-DDPG; for FLE the action at the sampled z_g minus the action at z_g = mu), over
+    the baselines; for FLE the action at the sampled z_g minus the action at z_g = mu), over
     the steps and env copies since the last log row:
 
     - ``explore/action_std``: its std per agent and action dimension, averaged;

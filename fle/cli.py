@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 from fle.config import PRESETS, Config, check_file_layer, load_yaml, to_dict
+from fle.evalmodes import EVAL_MODES, LATENT_MODES
 from fle.fields import ArgParser, ConfigError, bounded, did_you_mean, parse_sets
 
 EXIT_BAD_INPUT = 2
@@ -42,7 +43,9 @@ def field_help() -> str:
     return "\n".join(lines)
 
 
-LATENT_HELP = "FLE: sample z_g (default: the run's eval_latent) or z_g = mu; only for runs with a latent"
+LATENT_HELP = ("FLE: z_g sampled from q(z|s), z_g = mu, or z_g from the prior N(0, I) (default: the run's "
+               "eval_latent); only for runs with a latent")
+NOISE_HELP = "the baselines: act with their training exploration noise (default: without); not for runs with a latent"
 
 
 def build_parser() -> ArgParser:
@@ -80,7 +83,8 @@ def build_parser() -> ArgParser:
     e.add_argument("run_dir")
     e.add_argument("--episodes", type=bounded(int, min=1), default=20)
     e.add_argument("--seed", type=bounded(int, min=0), default=12345)
-    e.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
+    e.add_argument("--latent", choices=LATENT_MODES, help=LATENT_HELP)
+    e.add_argument("--noise", action="store_true", help=NOISE_HELP)
     e.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
 
     r = sub.add_parser("render", help="a video (GIF or MP4) of a run's trained team")
@@ -89,7 +93,7 @@ def build_parser() -> ArgParser:
     r.add_argument("--episodes", type=bounded(int, min=1), default=1, help="episodes, one after the other (default 1)")
     r.add_argument("--seed", type=bounded(int, min=0), default=0, help="env seed of the first episode (then K+1, ...) and "
                    "seed of the latent samples (default 0)")
-    r.add_argument("--latent", choices=["sample", "mean"], help=LATENT_HELP)
+    r.add_argument("--latent", choices=LATENT_MODES, help=LATENT_HELP)
     r.add_argument("--checkpoint", choices=["latest", "best"], default="latest")
     r.add_argument("--samples", type=bounded(int, min=1), default=1, help="FLE: S latent samples of the same start, side by "
                    "side in one frame (default 1)")
@@ -241,15 +245,13 @@ def check_writable(out: Path) -> None:
 def cmd_eval(args) -> int:
     import torch
 
-    from fle.algos import require_latent
     from fle.runs import RunFolder, atomic_write_text, load_checkpoint
     from fle.training import evaluate, make_config, make_env, make_learner, resolve_device
 
     episodes, seed = args.episodes, args.seed
     run = RunFolder(args.run_dir)
     cfg = make_config(run.read_config())
-    if args.latent:
-        require_latent(cfg.algo, "--latent")
+    mode = chosen_eval_mode(cfg.algo, args.latent, args.noise)
     path = run.best if args.checkpoint == "best" else run.latest
     state = load_checkpoint(path)
     env = make_env(cfg, 1, seed)
@@ -261,15 +263,31 @@ def cmd_eval(args) -> int:
         from fle.runs import RunError
 
         raise RunError(f"checkpoint '{path}' does not match this run's config ({type(exc).__name__})") from None
-    latent = args.latent or cfg.eval_latent
     with torch.no_grad():
-        result = evaluate(learner, cfg, episodes, seed=seed, latent=latent, progress=episodes > 16)
+        result = evaluate(learner, cfg, episodes, seed=seed, mode=mode, progress=episodes > 16)
     result.update({"checkpoint": str(path), "seed": seed, "env_steps": state["counters"]["env_steps"]})
     atomic_write_text(run.path / "eval.json", json.dumps(result, indent=2) + "\n")
     print(f"return: {result['return_mean']:.2f} ± {result['return_se']:.2f} over {episodes} episodes")
     for k, v in result["stats"].items():
         print(f"{k}: {v:.4g}")
     return 0
+
+
+def chosen_eval_mode(algo: str, latent: str | None, noise: bool):
+    """``fle eval``'s mode from ``--latent`` and ``--noise`` (None: the run's primary mode), each
+    refused where the run's algorithm has no such mode."""
+    from fle.algos import ALGOS, require_latent
+
+    if latent:
+        require_latent(algo, "--latent")
+        return EVAL_MODES[latent]
+    if noise:
+        noisy = [m for m in ALGOS[algo].cls.eval_modes if m.noise]
+        if not noisy:
+            raise ConfigError(f"--noise: this run's algorithm, {algo}, has no action noise (it explores through "
+                              f"z_g); choose how z_g is drawn with --latent {either(LATENT_MODES)}")
+        return noisy[0]
+    return None
 
 
 def cmd_render(args) -> int:

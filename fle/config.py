@@ -14,6 +14,7 @@ from typing import Any, Callable
 
 import yaml
 
+from fle.evalmodes import EVAL_MODE_CHOICES, LATENT_MODES
 from fle.fields import ConfigError, F, coerce_fields
 
 
@@ -117,8 +118,13 @@ class Config:
     # -- evaluation, logging, checkpoints ------------------------------------------------------
     eval_every: int = F(5_000, "Env steps between evaluations; 0 evaluates only at the end.", min=0)
     eval_episodes: int = F(5, "Episodes per evaluation.", min=1)
-    eval_latent: str = F("sample", "FLE at evaluation: 'sample' z_g ~ q(z|s) (default: its coordinated, "
-                         "multi-modal behaviour) or 'mean' (z_g = mu).", choices=("sample", "mean"))
+    eval_latent: str = F("sample", "FLE's primary evaluation mode, logged under eval/: 'sample' z_g ~ q(z|s) "
+                         "(default: its coordinated, multi-modal behaviour), 'mean' (z_g = mu) or 'prior' "
+                         "(z_g ~ N(0, I)).", choices=LATENT_MODES)
+    eval_modes: str = F("all", "'all': each evaluation also plays the learner's other modes, eval_episodes each, "
+                        "logged under eval_<mode>/ (FLE: z_g = mu and z_g ~ N(0, I) beside sampled z_g, so three "
+                        "times the evaluation time; the baselines: with their training noise beside without it, "
+                        "twice); 'primary': the primary mode alone (eval/).", choices=EVAL_MODE_CHOICES)
     mode_samples: int = F(200, "Games with coordinated modes: policy samples from one fixed start "
                           "for the mode shares logged at each evaluation.", min=1)
     log_every: int = F(1_000, "Env steps between rows of metrics.csv.", min=1)

@@ -133,11 +133,26 @@ def run_settings(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
 
 
 class MetricsWriter:
-    """``metrics.csv`` with a fixed header; each row is written and flushed whole."""
+    """``metrics.csv`` with a fixed header; each row is written and flushed whole. A resumed run
+    whose file has another header (written before a column was added) is rewritten first with
+    ``columns`` (and any old column not among them, last): its rows keep their values, empty in
+    the new columns."""
 
     def __init__(self, path: Path, columns: list[str]):
-        self.path, self.columns = Path(path), columns
+        self.path = Path(path)
         new = not self.path.exists() or self.path.stat().st_size == 0
+        if not new:
+            with open(self.path, newline="", encoding="utf-8") as fh:
+                reader = csv.DictReader(fh)
+                header, rows = reader.fieldnames or [], list(reader)
+            if header != columns:
+                columns = [*columns, *(c for c in header if c not in columns)]
+                out = io.StringIO()
+                w = csv.DictWriter(out, fieldnames=columns, lineterminator="\r\n")
+                w.writeheader()
+                w.writerows(rows)
+                atomic_write_text(self.path, out.getvalue())
+        self.columns = columns
         self.fh = open(self.path, "a", newline="", encoding="utf-8")
         self.writer = csv.DictWriter(self.fh, fieldnames=columns, extrasaction="ignore")
         if new:

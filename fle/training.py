@@ -12,11 +12,13 @@ import numpy as np
 import torch
 
 from fle.algos import ALGOS, defaults_of
+from fle.algos.maddpg import EXPLORE_COLUMNS
 from fle.buffer import ReplayBuffer
 from fle.config import Config, build_config, to_dict
 from fle.diagnostics import PROBE_COPIES, PROBE_SEED_OFFSET, latent_diagnostics, probe_states
 from fle.envs.registry import get_env_spec, resolve_settings
 from fle.envs.spec import EnvError
+from fle.evalmodes import EvalMode, eval_prefix
 from fle.envs.subproc import SubprocVec
 from fle.fields import ConfigError, did_you_mean
 from fle.system import tune_allocator
@@ -81,11 +83,25 @@ def make_buffer(cfg: Config, env) -> ReplayBuffer:
 
 
 def metric_columns(learner, env) -> list[str]:
+    """The header of metrics.csv. The exploration columns are every learner's, whatever its
+    ``log_columns``; the other evaluation modes come last, so that the columns a run had before
+    they were logged keep their places."""
+    prefixes = [eval_prefix(m, learner.primary_eval_mode) for m in logged_modes(learner)]
     stats = [f"train/{k}" for k in env.episode_stat_names]
-    evals = ["eval/return_mean", "eval/return_se"] + [f"eval/{k}" for k in env.episode_stat_names]
-    evals += [f"eval/mode_{k}" for k in get_env_spec(learner.cfg.env).mode_names]
+    evals = {p: [f"{p}/return_mean", f"{p}/return_se", *(f"{p}/{k}" for k in env.episode_stat_names),
+                 *(f"{p}/mode_{k}" for k in get_env_spec(learner.cfg.env).mode_names)] for p in prefixes}
     return ["env_steps", "episodes", "updates", "wall_s", "steps_per_s", "train/episode_return",
-            *stats, *evals, *learner.log_columns()]
+            *stats, *evals[prefixes[0]], *learner.log_columns(), *EXPLORE_COLUMNS,
+            *(c for p in prefixes[1:] for c in evals[p])]
+
+
+def logged_modes(learner) -> list[EvalMode]:
+    """The modes each evaluation plays (``eval_modes``): the primary one first, then with
+    'all' the learner's others."""
+    primary = learner.primary_eval_mode
+    if learner.cfg.eval_modes == "primary":
+        return [primary]
+    return [primary, *(m for m in learner.eval_modes if m != primary)]
 
 
 def make_loop(cfg: Config, device: torch.device) -> "TrainLoop":
@@ -271,11 +287,14 @@ class TrainLoop:
         self.learner.explore_stats.clear()
         row["eval/return_mean"] = row["eval/return_se"] = math.nan
         if evaluate_now:
-            result = evaluate(self.learner, self.cfg, self.cfg.eval_episodes,
-                              seed=self.cfg.seed + 1_000_003 + c.env_steps, latent=self.cfg.eval_latent)
-            row["eval/return_mean"], row["eval/return_se"] = result["return_mean"], result["return_se"]
-            for k, v in result["stats"].items():
-                row[f"eval/{k}"] = v
+            # every mode on the same env seeds, each with its own generators seeded alike
+            for mode in logged_modes(self.learner):
+                result = evaluate(self.learner, self.cfg, self.cfg.eval_episodes,
+                                  seed=self.cfg.seed + 1_000_003 + c.env_steps, mode=mode)
+                prefix = eval_prefix(mode, self.learner.primary_eval_mode)
+                row[f"{prefix}/return_mean"], row[f"{prefix}/return_se"] = result["return_mean"], result["return_se"]
+                for k, v in result["stats"].items():
+                    row[f"{prefix}/{k}"] = v
             if self.learner.has_latent:
                 if self.probe is None:
                     self.probe = make_probe_states(self.cfg)
@@ -310,23 +329,31 @@ def check_finite(array: np.ndarray, what: str, step: int) -> None:
 
 
 # -- evaluation -------------------------------------------------------------------------------
-def evaluate(learner, cfg: Config, episodes: int, seed: int, latent: str = "sample", progress: bool = False) -> dict:
-    """The first episode of each of ``episodes`` fresh env copies, acting without action noise;
-    FLE samples z_g (``latent='sample'``) or uses z_g = mu (``'mean'``). Training RNG streams
-    are left untouched. ``progress``: a bar over the batches of 16 episodes (on a terminal)."""
+def evaluate(learner, cfg: Config, episodes: int, seed: int, mode: EvalMode | None = None,
+             progress: bool = False) -> dict:
+    """The first episode of each of ``episodes`` fresh env copies, acting in ``mode`` (default:
+    the learner's primary one; ``fle.evalmodes``): FLE with z_g sampled, z_g = mu or z_g from the
+    prior, the baselines without or with their exploration noise. Training RNG streams are left
+    untouched: torch's is forked and seeded with ``seed``, and the noise is drawn from a NumPy
+    generator of its own, seeded with ``seed`` too. ``progress``: a bar over the batches of 16
+    episodes (on a terminal)."""
     from tqdm import tqdm
 
+    mode = mode or learner.primary_eval_mode
     returns, stats = [], {}
-    with torch.random.fork_rng(devices=[]):
+    device = torch.device(learner.device)
+    with torch.random.fork_rng(devices=[device] if device.type == "cuda" else []):
         torch.manual_seed(seed)
+        rng = np.random.default_rng(seed)  # the evaluation's exploration noise, never the replay's generator
         bar = tqdm(total=episodes, desc="eval", unit="episode", disable=None if progress else True, leave=False)
         for start in range(0, episodes, 16):
             n = min(16, episodes - start)
             env = make_env(cfg, n, seed + start)
             obs = env.reset(seed=seed + start)
+            act = learner.eval_actor(mode, n, rng)  # a fresh exploration process per batch, where it has one
             ep_return, finished = np.zeros(n), np.zeros(n, bool)
             while not finished.all():
-                res = env.step(learner.act(obs, latent=latent))
+                res = env.step(act(obs))
                 ep_return += np.where(finished, 0.0, res.reward.sum(1))
                 done = (res.terminated | res.truncated) & ~finished
                 for k in env.episode_stat_names:
@@ -337,23 +364,25 @@ def evaluate(learner, cfg: Config, episodes: int, seed: int, latent: str = "samp
             returns.extend(ep_return.tolist())
             bar.update(n)
         bar.close()
-        modes = mode_shares(learner, cfg, latent, seed)
+        modes = mode_shares(learner, cfg, mode, seed, rng)
     r = np.asarray(returns)
     se = float(r.std(ddof=1) / math.sqrt(len(r))) if len(r) > 1 else 0.0
     stats = {k: mean_or_nan(v) for k, v in stats.items()}
     stats.update({f"mode_{k}": v for k, v in modes.items()})
     return {"return_mean": float(r.mean()), "return_se": se, "episodes": len(r), "returns": r.tolist(),
-            "stats": stats, "latent": latent}
+            "stats": stats, "mode": mode.name, **({"latent": mode.latent} if mode.latent is not None else {})}
 
 
-def mode_shares(learner, cfg: Config, latent: str, seed: int) -> dict[str, float]:
+def mode_shares(learner, cfg: Config, mode: EvalMode, seed: int, rng: np.random.Generator) -> dict[str, float]:
     """Games with known coordinated modes: the share of each mode over ``mode_samples``
-    episodes from one fixed start (for FLE the spread comes from sampling z_g)."""
+    episodes from one fixed start, acting in ``mode`` (the spread comes from sampling z_g, or
+    from the baselines' noise)."""
     spec = get_env_spec(cfg.env)
     if spec.mode_shares is None:
         return {}
     settings = resolve_settings(spec, cfg.agents, cfg.env_preset, cfg.env_settings)
-    return spec.mode_shares(lambda o: learner.act(o, latent=latent), settings, cfg.agents, cfg.mode_samples, seed)
+    return spec.mode_shares(learner.eval_actor(mode, cfg.mode_samples, rng), settings, cfg.agents,
+                            cfg.mode_samples, seed)
 
 
 # -- logging ----------------------------------------------------------------------------------

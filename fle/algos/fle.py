@@ -16,6 +16,7 @@ from torch import nn
 
 from fle.algos.maddpg import MADDPG, make_mlp, split_preact
 from fle.diagnostics import LATENT_COLUMNS
+from fle.evalmodes import EVAL_MODES, EvalMode
 from fle.losses import commander_loss, latent_usage_loss, scale_grad
 from fle.nets import GroupedMLP
 
@@ -160,6 +161,8 @@ class FLEActor(nn.Module):
 class FLE(MADDPG):
     shared_latent = True  # one eps per step for all agents; False is "FLE w/o sharing latent"
     has_latent = True
+    # sampled z_g (the configured primary, eval_latent), z_g = mu, and z_g from the prior N(0, I)
+    eval_modes = (EVAL_MODES["sample"], EVAL_MODES["mean"], EVAL_MODES["prior"])
 
     def __init__(self, cfg, n_agents: int, obs_dim: int, act_dim: int, device: torch.device):
         super().__init__(cfg, n_agents, obs_dim, act_dim, device)
@@ -186,6 +189,10 @@ class FLE(MADDPG):
 
     def shared_modules(self) -> list[nn.Module]:
         return [*super().shared_modules(), *([self.latent_regressor] if self.cfg.mi_coef > 0 else [])]
+
+    @property
+    def primary_eval_mode(self) -> EvalMode:
+        return EVAL_MODES[self.cfg.eval_latent]
 
     def log_columns(self) -> list[str]:
         extra = ["fle/latent_mse"] if self.cfg.mi_coef > 0 else []
@@ -233,7 +240,17 @@ class FLE(MADDPG):
         z_g = mu.unsqueeze(1) + torch.exp(0.5 * log_var).unsqueeze(1) * eps
         return z_g.expand(-1, n, -1), mu, log_var
 
+    def prior_z(self, obs: torch.Tensor) -> torch.Tensor:
+        """z_g ~ N(0, I), the prior of Eq. 9's KL term, ``[B, N, latent_dim]`` (one draw per state for
+        the team, or one per agent without a shared latent): the commander is not consulted, so
+        acting needs no joint observation."""
+        b, n = obs.shape[:2]
+        eps = torch.randn((b, 1 if self.shared_latent else n, self.cfg.latent_dim), device=obs.device, dtype=obs.dtype)
+        return eps.expand(-1, n, -1)
+
     def policy(self, obs, target: bool = False, update: bool = False, latent: str = "sample"):
+        if latent == "prior":  # evaluation only: no commander pass, so no mu or log_var to return
+            return (self.actor_target if target else self.actor).decoder(obs, self.prior_z(obs)), {}
         # In updates z_g is drawn afresh from the current commander for each sampled state
         # (Eq. 8, 9: "z_g = q_phi(s)"); z' ~ q'_phi(z|s') for the critic target (Eq. 7).
         z_g, mu, log_var = self.sample_z(obs, target=target, mean=(latent == "mean"))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import math
+from typing import Callable
 
 import numpy as np
 import torch
@@ -18,6 +19,7 @@ from torch import nn
 from torch.optim.adam import adam
 
 from fle.config import Config
+from fle.evalmodes import EVAL_MODES, EvalMode
 from fle.losses import actor_loss, critic_loss, preactivation_penalty
 from fle.nets import GroupedMLP, JointInputMLP, clip_grad_norm_per_group, soft_update
 
@@ -90,6 +92,10 @@ class OUNoise:
             self.shared[...] = s["shared"].numpy()
 
 
+# The metrics.csv columns of ExploreStats: every algorithm's, whatever its log_columns (training.metric_columns)
+EXPLORE_COLUMNS = ("explore/action_std", "explore/corr")
+
+
 class ExploreStats:
     """What exploration adds to the policy's action while collecting (the clipped OU noise of
     MADDPG and PS-DDPG; for FLE the action at the sampled z_g minus the action at z_g = mu), over
@@ -151,6 +157,9 @@ class MADDPG(nn.Module):
     share_actor = False   # one actor for all agents (PS-DDPG)
     local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG)
     has_latent = False    # FLE: a commander and its latent z_g (diagnosed at every evaluation)
+    # How it is evaluated (fle.evalmodes), the primary mode first: the actor alone, and with the
+    # OU noise it trains with, so that it is compared with FLE's exploring evaluation too
+    eval_modes: tuple[EvalMode, ...] = (EVAL_MODES["plain"], EVAL_MODES["noisy"])
 
     def __init__(self, cfg: Config, n_agents: int, obs_dim: int, act_dim: int, device: torch.device):
         super().__init__()
@@ -222,8 +231,14 @@ class MADDPG(nn.Module):
         return 0.0, {}
 
     def log_columns(self) -> list[str]:
-        """The metrics.csv columns of what this learner logs (``update``'s keys, exploration)."""
-        return ["loss/critic", "loss/actor", "q/pred", "q/target", "explore/action_std", "explore/corr"]
+        """The metrics.csv columns of what this learner's ``update`` logs (``EXPLORE_COLUMNS``, the
+        same for every learner, are the loop's)."""
+        return ["loss/critic", "loss/actor", "q/pred", "q/target"]
+
+    @property
+    def primary_eval_mode(self) -> EvalMode:
+        """The mode logged under ``eval/``: the first of ``eval_modes``."""
+        return self.eval_modes[0]
 
     # -- critics: Q_i(s, a_1..a_N) (centralised) or Q_i(o_i, a_i) (local) --------------------
     def q(self, critic, obs: torch.Tensor, act: torch.Tensor) -> torch.Tensor:
@@ -247,14 +262,17 @@ class MADDPG(nn.Module):
         """The exploration process of ``n_envs`` env copies collecting together: OU noise per
         agent and action dimension (Sec. 4.2's baselines), drawn from ``rng``, shared across agents by
         ``ou_corr``."""
-        self.noise = OUNoise((n_envs, self.n_agents, self.act_dim), self.cfg.ou_theta, self.cfg.ou_sigma, rng,
-                             corr=self.cfg.ou_corr)
+        self.noise = self.make_noise(n_envs, rng)
+
+    def make_noise(self, n_envs: int, rng: np.random.Generator) -> OUNoise:
+        return OUNoise((n_envs, self.n_agents, self.act_dim), self.cfg.ou_theta, self.cfg.ou_sigma, rng,
+                       corr=self.cfg.ou_corr)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool = False, latent: str = "sample") -> np.ndarray:
         """Actions ``[n_envs, N, act_dim]`` at ``obs``. ``explore``: collecting, with this learner's
-        exploration (what it adds goes into ``explore_stats``); else the policy alone, as
-        evaluated (FLE: z_g sampled, or z_g = mu with ``latent='mean'``)."""
+        exploration (what it adds goes into ``explore_stats``); else the policy alone (FLE: z_g
+        sampled, z_g = mu with ``latent='mean'``, z_g ~ N(0, I) with ``'prior'``)."""
         o = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
         if not explore:
             return self.policy(o, latent=latent)[0].cpu().numpy()
@@ -265,7 +283,16 @@ class MADDPG(nn.Module):
     def explore(self, obs: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
         """The action collected and the policy's own: OU noise added, clipped to the action box."""
         act = self.policy(obs)[0].cpu().numpy()
-        return np.clip(act + self.noise.sample(), -1.0, 1.0), act
+        return with_noise(act, self.noise), act
+
+    def eval_actor(self, mode: EvalMode, n_envs: int, rng: np.random.Generator) -> Callable[[np.ndarray], np.ndarray]:
+        """How ``n_envs`` env copies act in an evaluation in ``mode``, each playing one episode:
+        the policy (with ``mode.latent``), and with ``mode.noise`` a fresh exploration process of
+        its own, drawn from ``rng`` (the evaluation's generator, never the training's)."""
+        if not mode.noise:
+            return lambda obs: self.act(obs, latent=mode.latent)
+        noise = self.make_noise(n_envs, rng)
+        return lambda obs: with_noise(self.act(obs, latent=mode.latent), noise)
 
     def observe(self, reward: np.ndarray, done: np.ndarray) -> None:
         """After each env step: the reward normaliser sees the rewards (Sec. 4.2), and the
@@ -473,6 +500,11 @@ class MADDPG(nn.Module):
         self.critic_opt.load_state_dict(s["critic_opt"])
         self.actor_opt.load_state_dict(s["actor_opt"])
         self.reward_std.load_state_dict(s["reward_std"])
+
+
+def with_noise(act: np.ndarray, noise: OUNoise) -> np.ndarray:
+    """The action collected: the policy's plus one step of the OU process, clipped to the action box."""
+    return np.clip(act + noise.sample(), -1.0, 1.0)
 
 
 def split_preact(out) -> tuple[torch.Tensor, dict]:

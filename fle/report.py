@@ -59,6 +59,7 @@ import numpy as np
 import yaml
 
 from fle.config import Config
+from fle.evalmodes import EVAL_MODES, PRIMARY_PREFIX, SECOND_MODES, mode_prefix
 from fle.fields import ArgParser, ConfigError
 
 # Settings that may differ between the seeds of one group: everything else must match, or the
@@ -78,6 +79,10 @@ MODE_PREFIX = "eval/mode_"
 DIAGNOSTICS = ("fle/z_spread", "explore/action_std")
 # ``fle inspect heatmap``'s shares of latent samples (inspect/heatmap.json), per run.
 HEATMAP = ("same_target", "both_target_1", "both_target_2")
+# The final metric in the runs' other evaluation modes (fle.evalmodes), beside the primary one:
+# the second mode (FLE's z_g = mu, the baselines' with their noise) and FLE's prior; each column
+# takes, per run, the first of its modes that the run logged ("–" in runs from before them).
+OTHER_MODES = {"second_mode": SECOND_MODES, "prior_mode": ("prior",)}
 PAPER_RESULTS = Path(__file__).with_name("paper_results.yaml")
 PAPER_ENV_PRESET = "paper"  # Table 1's settings are the envs' paper presets
 FLE = "fle"
@@ -262,6 +267,21 @@ def final_value(run: Run, name: str, source: str) -> float:
         return math.nan if value is None else float(value)
     logged = [v for v in (number(r.get(name)) for r in run.rows) if not math.isnan(v)]
     return logged[-1] if logged else math.nan
+
+
+def other_mode_value(run: Run, metric: str, modes: tuple[str, ...], source: str) -> tuple[float, str]:
+    """``metric`` (an ``eval/`` column) at the run's last evaluation in the first of ``modes``
+    that it logged, and that mode's name; NaN and "" where it logged none (a run from before the
+    modes, ``eval_modes: primary``), and always with ``--final eval`` (eval.json holds one mode)."""
+    head, sep, tail = metric.partition("/")
+    if head != PRIMARY_PREFIX or not sep or source != "metrics":
+        return math.nan, ""
+    logged = set(run.rows[0]) if run.rows else set()
+    for name in modes:
+        column = f"{mode_prefix(name)}/{tail}"
+        if column in logged:
+            return final_value(run, column, source), name
+    return math.nan, ""
 
 
 def mean_between(run: Run, name: str, lo: float, hi: float) -> float:
@@ -491,6 +511,8 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
                    "path": str(r.path), metric: final_value(r, metric, source),
                    "replay_restarts": " ".join(map(str, r.replay_restarts))}
             row.update({d: at_last_eval(r, d, metric) for d in DIAGNOSTICS})
+            for column, modes_of in OTHER_MODES.items():
+                row[column], row[f"{column} name"] = other_mode_value(r, metric, modes_of, source)
             row.update({s: final_value(r, s, source) for s in stats})
             shares = {m: final_value(r, MODE_PREFIX + m, source) for m in modes}
             row.update({MODE_PREFIX + m: v for m, v in shares.items()})
@@ -510,8 +532,10 @@ def summarise(groups: list[Group], metric: str, stats: list[str], modes: list[st
                "seeds": len(finite(finals[g.setting, g.arm])), "incomplete": len(g.incomplete), "metric": metric}
         out["mean"], out["se"] = mean_se(finals[g.setting, g.arm])
         for name in [*DIAGNOSTICS, *stats, *(MODE_PREFIX + m for m in modes), "split", "pair_split",
-                     *(f"heatmap/{h}" for h in HEATMAP)]:
+                     *(f"heatmap/{h}" for h in HEATMAP), *OTHER_MODES]:
             out[f"{name} mean"], out[f"{name} se"] = mean_se(row[name] for row in done)
+        for column in OTHER_MODES:  # which mode the column holds for this arm
+            out[f"{column} name"] = " ".join(sorted({row[f"{column} name"] for row in done} - {""}))
         out["point settings"] = g.point_settings()
         out["mixed settings"] = " ".join(g.mixed_settings())
         group_rows.append(out)
@@ -556,6 +580,15 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
              "*both_target_1*, *both_target_2* (the didactic scene): "
              "`fle inspect heatmap`'s shares of latent samples at the final step in which both agents head "
              "for the same target, for target 1 and for target 2, averaged over the seeds that have one."]
+    others = other_modes_shown(metric, source)
+    if others:
+        lines[0] += (f" `{metric}` is each run's primary evaluation mode: FLE with {EVAL_MODES['sample'].label} "
+                     f"(or the run's `eval_latent`), the baselines {EVAL_MODES['plain'].label}. *{other_mode_label('second_mode')}* "
+                     f"(second_mode in summary.csv): the same at the last evaluation in the other mode, FLE with {EVAL_MODES['mean'].label} "
+                     f"(`{mode_prefix('mean')}/`), the baselines {EVAL_MODES['noisy'].label} "
+                     f"(`{mode_prefix('noisy')}/`); *{other_mode_label('prior_mode')}* (prior_mode): FLE with {EVAL_MODES['prior'].label} "
+                     f"(`{mode_prefix('prior')}/`); mean ± s.e. over seeds, – where the runs did not log "
+                     "the mode (runs from before it, or `eval_modes: primary`).")
     if baseline is not None:
         lines[0] += (f" *t*, *dof*, *p (Welch)*: Welch's t-test (unequal variances, two-sided) of each arm's final "
                      f"`{metric}` against `{baseline}` in the same setting, over seeds; – where undefined "
@@ -575,11 +608,13 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
         shown += shown_modes + (["split"] if shown_modes else [])
         shown += ["pair_split"] if has("pair_split") else []
         shown += [f"heatmap/{h}" for h in HEATMAP if has(f"heatmap/{h}")]
+        shown += others
         presets = len({r["env_preset"] for r in rows}) > 1
         arm_head = "arm" if any(r["arm"] != r["algo"] for r in rows) else "algo"
         test = TEST_HEAD if baseline is not None else []
         head = ["agents", *(["env_preset"] if presets else []), arm_head, "seeds", metric, *test,
-                *(n.removeprefix("eval/").removeprefix("fle/").removeprefix("explore/").removeprefix("heatmap/")
+                *(other_mode_label(n) if n in OTHER_MODES else
+                  n.removeprefix("eval/").removeprefix("fle/").removeprefix("explore/").removeprefix("heatmap/")
                   for n in shown)]
         lines += ["", f"## {env}", "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
         for r in rows:
@@ -614,6 +649,17 @@ def markdown(group_rows: list[dict], run_rows: list[dict], missing: list[Missing
                   "valid but not the uninterrupted run from that step on (averaged with the others):", ""]
         lines += [f"- `{r['path']}`: at {r['replay_restarts'].replace(' ', ', ')} env steps" for r in restarted]
     return "\n".join(lines) + "\n"
+
+
+def other_mode_label(column: str) -> str:
+    """A table's heading of an other-mode column: its modes' labels (``z_g = mu / with training noise``)."""
+    return " / ".join(EVAL_MODES[m].label for m in OTHER_MODES[column])
+
+
+def other_modes_shown(metric: str, source: str) -> list[str]:
+    """The other-mode columns of the tables: every one, for an ``eval/`` metric from metrics.csv
+    (– in runs without it), else none."""
+    return list(OTHER_MODES) if metric.startswith(PRIMARY_PREFIX + "/") and source == "metrics" else []
 
 
 def unnamed_settings(group_rows: list[dict]) -> list[tuple[str, str, str]]:
@@ -674,7 +720,11 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
              "of our FLE seeds against X's (t, degrees of freedom, two-sided p), then the Mann-Whitney U "
              "test of the same seeds (U, two-sided p; exact where a side has at most 8 seeds and no ties); "
              "in brackets each p after Holm's correction over every FLE vs X cell of the table. Budgets "
-             "differ from the paper's; see the sweep spec.",
+             "differ from the paper's; see the sweep spec. *ours* is each algorithm's primary evaluation "
+             f"mode (FLE with {EVAL_MODES['sample'].label}, the others {EVAL_MODES['plain'].label}); "
+             f"*ours, {other_mode_label('second_mode')}*: the same seeds' final evaluation in the other "
+             f"mode (FLE with {EVAL_MODES['mean'].label}, the others {EVAL_MODES['noisy'].label}), – where "
+             "the runs did not log it (runs from before it).",
              "", "| " + " | ".join(head) + " |", "|" + " --- |" * len(head)]
     csv_rows, table, family = [], [], []
 
@@ -704,10 +754,16 @@ def paper_table(group_rows: list[dict], finals: dict, metric: str, paper: dict) 
             csv_rows.append({"env": env, "agents": n, "algo": a, "paper mean": mean, "paper se": se,
                              "paper ref": f"{prow['ref']}, {paper['algos'][a]}",
                              "ours mean": math.nan if r is None else r["mean"],
-                             "ours se": math.nan if r is None else r["se"], "ours n": 0 if r is None else r["seeds"]})
+                             "ours se": math.nan if r is None else r["se"], "ours n": 0 if r is None else r["seeds"],
+                             "ours second_mode mean": math.nan if r is None else r["second_mode mean"],
+                             "ours second_mode se": math.nan if r is None else r["second_mode se"]})
         tests = tests_of(env, n, FLE, {a: a for a in others})
         label = "Waterworld" if env == "waterworld" else "Multi-Walker" if env == "multiwalker" else env
         table.append([label, str(n), "ours", *ours_cells, *tests])
+        second = [ours.get((env, n, a)) for a in algos]
+        table.append(["", "", f"ours, {other_mode_label('second_mode')}",
+                      *("not run" if r is None else fmt(r["second_mode mean"], r["second_mode se"]) for r in second),
+                      *([""] * len(others))])
         defaults = {a: f"{a},{WITH_DEFAULTS}" for a in algos if (env, n, f"{a},{WITH_DEFAULTS}") in ours}
         if FLE in defaults:
             cells = []

@@ -275,19 +275,18 @@ def cmd_eval(args) -> int:
 
 def chosen_eval_mode(algo: str, latent: str | None, noise: bool):
     """``fle eval``'s mode from ``--latent`` and ``--noise`` (None: the run's primary mode), each
-    refused where the run's algorithm has no such mode."""
+    refused where the run's algorithm has no such mode (so never both)."""
     from fle.algos import ALGOS, require_latent
 
     if latent:
         require_latent(algo, "--latent")
+    noisy = [m for m in ALGOS[algo].cls.eval_modes if m.noise]
+    if noise and not noisy:
+        raise ConfigError(f"--noise: this run's algorithm, {algo}, has no action noise (it explores through "
+                          f"z_g); choose how z_g is drawn with --latent {either(LATENT_MODES)}")
+    if latent:
         return EVAL_MODES[latent]
-    if noise:
-        noisy = [m for m in ALGOS[algo].cls.eval_modes if m.noise]
-        if not noisy:
-            raise ConfigError(f"--noise: this run's algorithm, {algo}, has no action noise (it explores through "
-                              f"z_g); choose how z_g is drawn with --latent {either(LATENT_MODES)}")
-        return noisy[0]
-    return None
+    return noisy[0] if noise else None
 
 
 def cmd_render(args) -> int:

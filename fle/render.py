@@ -1,10 +1,10 @@
 """``fle render``: a video of a trained team, on any registered environment.
 
-    fle render RUN_DIR --out FILE.gif|FILE.mp4 [--episodes E] [--seed K] [--latent sample|mean]
+    fle render RUN_DIR --out FILE.gif|FILE.mp4 [--episodes E] [--seed K] [--latent sample|mean|prior]
                [--checkpoint latest|best] [--samples S] [--fps F]
 
-The team acts as ``fle eval`` makes it act (no action noise; FLE samples ``z_g`` unless
-``--latent mean``). Episode ``e`` starts from env seed ``K + e``. With ``--samples S`` (FLE only)
+The team acts as ``fle eval`` makes it act (no action noise; FLE samples ``z_g`` from q(z|s)
+unless ``--latent mean`` or ``--latent prior``). Episode ``e`` starts from env seed ``K + e``. With ``--samples S`` (FLE only)
 S copies of the environment start from that same seed and differ only in their latent samples;
 their frames are put side by side, so a frame is S times as wide as the environment's. A copy
 whose episode has ended keeps showing its last frame until the slowest copy ends.

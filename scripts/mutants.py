@@ -142,7 +142,7 @@ MUTANTS = [
       "return np.clip(a[:len(obs)] + np.random.default_rng().normal(0, 0.2, a[len(obs):].shape), -1, 1), "
       "a[len(obs):]", LOOP),
     m("loop.noise_for_none", "no algorithm gets OU noise", "fle/algos/maddpg.py",
-      "return np.clip(act + self.noise.sample(), -1.0, 1.0), act", "return act, act", LOOP),
+      "return with_noise(act, self.noise), act", "return act, act", LOOP),
     m("loop.noise_never_reset", "the noise never reset at an episode end", "fle/algos/maddpg.py",
       "self.noise.reset(done)", "pass", LOOP),
     m("loop.obs_not_advanced", "obs = next_obs forgotten", "fle/training.py",

@@ -269,7 +269,7 @@ class MADDPG(nn.Module):
                        corr=self.cfg.ou_corr)
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray, explore: bool = False, latent: str = "sample") -> np.ndarray:
+    def act(self, obs: np.ndarray, explore: bool = False, latent: str | None = "sample") -> np.ndarray:
         """Actions ``[n_envs, N, act_dim]`` at ``obs``. ``explore``: collecting, with this learner's
         exploration (what it adds goes into ``explore_stats``); else the policy alone (FLE: z_g
         sampled, z_g = mu with ``latent='mean'``, z_g ~ N(0, I) with ``'prior'``)."""

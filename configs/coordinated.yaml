@@ -50,9 +50,11 @@ log_every: 2000
 checkpoint_every: 25000
 
 sweep:
-  # the arms of the planned comparisons first (PS-DDPG shares the first point's folder)
-  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
-  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
+  # the arms of the planned comparisons C1-C4 first, so that a cut-off sweep still answers them
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
+  # descriptive arms, outside the Holm family
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [ps_ddpg]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0]}

@@ -2,6 +2,7 @@
 # independent action noise never finds the reward? Waterworld with exact joint capture (paper env
 # preset, n_coop = N), N = 5 first; N = 2 and 10 and Turnplate N = 10 are later parts.
 #
+#   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only env=waterworld,agents=5 --algos maddpg,fle
 #   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only env=waterworld,agents=5
 #   fle report runs/coordinated --out results/coordinated --baseline maddpg
 #   python scripts/coordinated_summary.py runs/coordinated --out results/coordinated
@@ -51,10 +52,10 @@ checkpoint_every: 25000
 
 sweep:
   # the arms of the planned comparisons C1-C4 first, so that a cut-off sweep still answers them
-  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle]}
+  # (`--algos maddpg,fle` leaves PS-DDPG, which shares the first point's folder, for last)
+  - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
   # descriptive arms, outside the Holm family
-  - {env: [waterworld], agents: [5], steps: [60000], algo: [ps_ddpg]}
   - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0]}

@@ -1,9 +1,11 @@
 # Issue 28's experiment: does a latent that coordinates from the first step let FLE learn where
 # independent action noise never finds the reward? Waterworld with exact joint capture (paper env
-# preset, n_coop = N), N = 5 first; N = 2 and 10 and Turnplate N = 10 are later parts.
+# preset, n_coop = N), N = 5 first, then N = 10 and N = 2 (`--only agents=10`); Turnplate N = 10
+# is configs/coordinated_turnplate.yaml.
 #
-#   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only env=waterworld,agents=5 --algos maddpg,fle
-#   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only env=waterworld,agents=5
+#   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only agents=5 --algos maddpg,fle
+#   fle sweep configs/coordinated.yaml --out runs/coordinated --workers 2 --only agents=5
+#   (then the same with --only agents=10 and --only agents=2)
 #   fle report runs/coordinated --out results/coordinated --baseline maddpg
 #   python scripts/coordinated_summary.py runs/coordinated --out results/coordinated
 #
@@ -51,6 +53,7 @@ log_every: 2000
 checkpoint_every: 25000
 
 sweep:
+  # N = 5 (the first part)
   # the arms of the planned comparisons C1-C4 first, so that a cut-off sweep still answers them
   # (`--algos maddpg,fle` leaves PS-DDPG, which shares the first point's folder, for last)
   - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
@@ -59,3 +62,15 @@ sweep:
   - {env: [waterworld], agents: [5], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
   # descriptive arms, outside the Holm family
   - {env: [waterworld], agents: [5], steps: [60000], algo: [fle], mi_coef: [1.0]}
+  # N = 10
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [fle], mi_coef: [1.0]}
+  # N = 2
+  - {env: [waterworld], agents: [2], steps: [60000], algo: [maddpg, fle, ps_ddpg]}
+  - {env: [waterworld], agents: [2], steps: [60000], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
+  - {env: [waterworld], agents: [2], steps: [60000], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [2], steps: [60000], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [2], steps: [60000], algo: [fle], mi_coef: [1.0]}

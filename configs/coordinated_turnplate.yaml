@@ -5,6 +5,7 @@
 # header is this file's too), 5 seeds, at the latent study's budget and learner
 # (configs/latent_study.yaml: 30,000 env steps, 5 updates every 32 env steps):
 #
+#   fle sweep configs/coordinated_turnplate.yaml --out runs/coordinated_turnplate --workers 2 --algos maddpg,fle
 #   fle sweep configs/coordinated_turnplate.yaml --out runs/coordinated_turnplate --workers 2
 #   python scripts/coordinated_summary.py runs/coordinated_turnplate --out results/coordinated/turnplate --stat turned --evaluate
 #
@@ -32,9 +33,11 @@ log_every: 1000
 checkpoint_every: 10000
 
 sweep:
-  # the arms of the planned comparisons first (PS-DDPG shares the first point's folder)
+  # the arms of the planned comparisons first (`--algos maddpg,fle` leaves PS-DDPG, which shares
+  # the first point's folder, for last)
   - {env: [turnplate], agents: [10], algo: [maddpg, fle, ps_ddpg]}
-  - {env: [turnplate], agents: [10], algo: [maddpg], ou_corr: [1.0]}
   - {env: [turnplate], agents: [10], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [turnplate], agents: [10], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [turnplate], agents: [10], algo: [maddpg], ou_corr: [1.0]}
+  # descriptive arms, outside the Holm family
   - {env: [turnplate], agents: [10], algo: [fle], mi_coef: [1.0]}

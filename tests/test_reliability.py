@@ -134,7 +134,8 @@ def test_damaged_checkpoint_is_one_line_exit_2(tmp_path, finished_run, capsys, d
     else:
         ckpt.write_bytes(b"")
     capsys.readouterr()
-    for argv in (["eval", str(run), "--episodes", "1"], ["train", "--resume", str(run)]):
+    # a resume that extends the run (one that does not, on a complete run, touches nothing)
+    for argv in (["eval", str(run), "--episodes", "1"], ["train", "--resume", str(run), "--steps", "120"]):
         assert main(argv) == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and "checkpoint" in err, err
@@ -148,7 +149,7 @@ def test_checkpoint_from_another_config_is_refused(tmp_path, finished_run, capsy
                  "--out", str(other), *SMALL, "--set", "env.max_cycles=30", "--set", "beta=0.5"]) == 0
     shutil.copy(finished_run / "checkpoints" / "latest.pt", other / "checkpoints" / "latest.pt")
     capsys.readouterr()
-    assert main(["train", "--resume", str(other)]) == 2
+    assert main(["train", "--resume", str(other), "--steps", "80"]) == 2  # extends it, so reads the checkpoint
     assert "written with another config (differs in: beta)" in capsys.readouterr().err
 
 
@@ -305,6 +306,7 @@ def test_every_committed_run_config_resolves_to_what_the_run_recorded(tmp_path):
 
     from fle.cli import build_parser, config_from_args
     from fle.config import to_dict
+    from fle.training import FIELD_DEFAULTS
 
     assert len(COMMITTED_CONFIGS) > 700  # every study's runs, not a folder that moved
     for path in COMMITTED_CONFIGS:
@@ -315,6 +317,8 @@ def test_every_committed_run_config_resolves_to_what_the_run_recorded(tmp_path):
         assert recorded == record.pop("versions"), path
         # runs made before algorithms had defaults of their own recorded no algo_defaults: none filled them
         record.setdefault("algo_defaults", False)
+        # a setting added after the run ran at its default, the behaviour before it (as a resume reads it)
+        record = {**FIELD_DEFAULTS, **record}
         resolved = to_dict(cfg)
         assert (cfg.steps, cfg.out, cfg.progress) == (1, str(tmp_path / "rerun"), False)
         assert ({k: v for k, v in resolved.items() if k not in RERUN_FLAGS}

@@ -335,9 +335,9 @@ def cmd_list(args) -> int:
 PASSTHROUGH = {  # command -> (the module whose main(argv) runs it, what it does)
     "bench": ("fle.bench", "benchmarks: env speed, trainer speed"),
     "sweep": ("fle.sweep", "multi-seed sweeps on Ray"),
-    "report": ("fle.report", "tables and plots from run folders"),
+    "report": ("fle.analysis.report", "tables and plots from run folders"),
     "probe": ("fle.probe", "can an exploration scheme find the reward? (a zero or untrained policy)"),
-    "inspect": ("fle.figures", "latent heatmaps, sampled trajectories, t-SNE (Sec. 4.4)"),
+    "inspect": ("fle.inspection", "latent heatmaps, sampled trajectories, t-SNE (Sec. 4.4)"),
 }
 
 

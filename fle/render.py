@@ -27,7 +27,7 @@ import torch
 from fle.algos import latent_algos, require_latent
 from fle.fields import ConfigError
 from fle.envs.registry import get_env_spec
-from fle.figures import load_run
+from fle.inspection import load_run
 from fle.runs import RunError
 from fle.training import make_env
 from fle.versions import missing_extra

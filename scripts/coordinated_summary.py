@@ -22,9 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
+from fle.analysis.plots import pyplot
+from fle.analysis.runs import band, curve, final_value, find_runs, mean_between
+from fle.analysis.stats import adjust, compare, mean_se, welch
+from fle.analysis.tables import fmt, fmt_p
 from fle.cli import main as fle_main
-from fle.report import (adjust, band, compare, curve, final_value, find_runs, fmt, fmt_p, mean_between, mean_se,
-                        pyplot, welch)
 from fle.system import cpu_model
 
 COORDINATED = {"latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003, "mi_coef": 1.0}

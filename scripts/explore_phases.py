@@ -18,7 +18,9 @@ import math
 import sys
 
 from fle.fields import ConfigError
-from fle.report import final_value, find_runs, fmt, group_runs, mean_between, mean_se, spearman
+from fle.analysis.runs import final_value, find_runs, group_runs, mean_between
+from fle.analysis.stats import mean_se, spearman
+from fle.analysis.tables import fmt
 
 METRIC = "eval/return_mean"
 PHASED = ("explore/action_std", "fle/z_spread", "fle/saturation")

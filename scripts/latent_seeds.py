@@ -10,7 +10,7 @@ up to ``--early`` env steps, and ``fle/z_spread`` and ``fle/saturation`` at the 
 Per algorithm (all its arms pooled, one point per run): Spearman's rank correlation of each
 predictor with the final return, and each predictor's mean ± s.e. in runs that learned and runs
 that did not, with Welch's t; per arm, the share of runs that learned. Writes ``seeds.md`` and
-``seeds.csv`` (one row per run) to ``--out``. Runs are read as data (``fle.report``).
+``seeds.csv`` (one row per run) to ``--out``. Runs are read as data (``fle.analysis``).
 """
 
 from __future__ import annotations
@@ -20,8 +20,9 @@ import csv
 import math
 from pathlib import Path
 
-from fle.report import (curve, final_value, find_runs, finite, fmt, fmt_num, fmt_p, group_runs, mean_between,
-                        mean_se, spearman, welch)
+from fle.analysis.runs import curve, final_value, find_runs, group_runs, mean_between
+from fle.analysis.stats import finite, mean_se, spearman, welch
+from fle.analysis.tables import fmt, fmt_num, fmt_p
 
 METRIC = "eval/return_mean"
 PREDICTORS = ("early explore/action_std", "first-eval fle/z_spread", "first-eval fle/saturation")

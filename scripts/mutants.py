@@ -218,12 +218,12 @@ MUTANTS = [
       "if defaults_of and cfg.algo_defaults else {}", "if defaults_of else {}", "tests/test_latent.py",
       "-k", "algorithms_defaults"),
     # -- report --------------------------------------------------------------------------------
-    m("report.band_biased_std", "the curves' standard error from the biased std", "fle/report.py",
+    m("report.band_biased_std", "the curves' standard error from the biased std", "fle/analysis/runs.py",
       "ys.std(0, ddof=1) / math.sqrt(len(ys))", "ys.std(0) / math.sqrt(len(ys))",
       # a node id: the copy holds no configs/ or results/, which other report tests read
       "tests/test_report.py::test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand"),
     m("report.defaults_row_against_paper_fle_indep", "Table 1's row with fle's defaults tests FLE against "
-      "FLE w/o sharing as the paper states it", "fle/report.py",
+      "FLE w/o sharing as the paper states it", "fle/analysis/tables.py",
       "defaults[FLE], {a: defaults.get(a, a) for a in others})", "defaults[FLE], {a: a for a in others})",
       "tests/test_report.py::test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran"),
     # -- sweep ---------------------------------------------------------------------------------

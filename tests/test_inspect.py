@@ -12,7 +12,7 @@ import pytest
 
 from conftest import TINY
 from fle.cli import main
-from fle.figures import cos_to_chosen_target, heading_shares, toward_target_1
+from fle.inspection import cos_to_chosen_target, heading_shares, toward_target_1
 from fle.runs import RunFolder, load_checkpoint
 
 

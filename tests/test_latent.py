@@ -17,7 +17,7 @@ from fle.algos.fle import LatentNoise
 from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
 from fle.config import PRESETS, ConfigError, build_config
-from fle.figures import panel_limits
+from fle.inspection import panel_limits
 from fle.losses import latent_usage_loss, preactivation_penalty
 from fle.nets import GroupedMLP, clip_grad_norm_per_group
 

@@ -29,7 +29,9 @@ def test_the_package_keeps_its_layers():
 @pytest.mark.parametrize("module,planted", [
     ("nets.py", "import fle.training"),                # a network reaching up into the trainer
     ("envs/pettingzoo_adapter.py", "import fle.envs.registry"),  # the cycle this contract removed
-    ("report.py", "import fle.sweep"),                 # two modules of one layer
+    ("sweep.py", "import fle.inspection"),             # two modules of one layer
+    ("analysis/plots.py", "import fle.training"),      # a report reaching into the trainer
+    ("analysis/stats.py", "import fle.analysis.runs"),  # the statistics are functions of numbers
 ])
 def test_a_planted_upward_import_breaks_the_contract(tmp_path, module, planted):
     shutil.copytree(ROOT / "fle", tmp_path / "fle", ignore=shutil.ignore_patterns("__pycache__"))

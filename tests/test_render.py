@@ -10,7 +10,7 @@ import torch
 from conftest import TINY
 from fle.cli import main
 from fle.envs.registry import env_names, get_env_spec, make_vec_env, resolve_settings
-from fle.figures import load_run
+from fle.inspection import load_run
 from fle.render import frame_of
 from fle.training import make_env
 

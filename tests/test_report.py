@@ -16,7 +16,7 @@ import yaml
 
 from fle.cli import main
 from fle.fields import ConfigError
-from fle.report import read_paper_results
+from fle.analysis.tables import read_paper_results
 from fle.sweep import plan
 from fle.training import make_config
 
@@ -157,7 +157,7 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
     """The learning curves' line and band (Figure 4's layout): mean and s.e. over seeds at each x,
     rows without the metric skipped, a run on another grid interpolated onto the union grid,
     which is cut to the range every run covers."""
-    from fle.report import Run, band
+    from fle.analysis.runs import Run, band
 
     def run(points):  # (x, y) rows, with a logging row in between that has no evaluation
         rows = []
@@ -357,7 +357,7 @@ def test_report_welch_t_against_the_baseline_by_hand(sweep, tmp_path):
 
 
 def test_holm_adjusts_a_family_step_down_by_hand():
-    from fle.report import holm
+    from fle.analysis.stats import holm
 
     # sorted 0.01, 0.03, 0.04: 3 * 0.01, 2 * 0.03, then max(0.06, 1 * 0.04)
     assert holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
@@ -368,7 +368,7 @@ def test_holm_adjusts_a_family_step_down_by_hand():
 
 
 def test_mann_whitney_u_and_its_exact_p_by_hand():
-    from fle.report import mann_whitney
+    from fle.analysis.stats import mann_whitney
 
     # [1, 5, 6] against [2, 3, 4]: 1 beats none, 5 and 6 beat all three, so U = 6. Of the C(6, 3) = 20
     # equally likely rankings, U = 0..9 occurs 1, 1, 2, 3, 3, 3, 3, 2, 1, 1 times: P(U >= 6) = 7 / 20,

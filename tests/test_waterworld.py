@@ -534,7 +534,7 @@ def test_nothing_starts_inside_the_obstacle():
 # -- the benchmark's command line -------------------------------------------------------------------
 
 @pytest.mark.parametrize("argv, message", [
-    (["--env", "multiwalker", "--agents", "2"], "no reference for 'multiwalker'"),
+    (["--env", "multiwalker", "--agents", "2"], "'multiwalker' is not benchmarked"),
     (["--env", "waterworld", "--agents", "0"], "--agents: got 0, must be >= 1"),
     (["--env", "waterworld", "--agents", "two"], "--agents: got 'two', expected an integer"),
     (["--env", "waterworld", "--agents", "2", "--n-envs", "0"], "--n-envs: got 0"),
@@ -547,13 +547,3 @@ def test_bench_env_bad_arguments_are_one_line_and_exit_2(argv, message, capsys):
     assert main(["bench", "env", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
-
-
-def test_bench_reference_environments_live_beside_the_work_not_the_package(tmp_path, monkeypatch):
-    from fle.bench.common import bench_dir
-
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.delenv("FLE_BENCH_DIR", raising=False)
-    assert bench_dir() == (tmp_path / ".bench").resolve()  # absolute: pip runs elsewhere
-    monkeypatch.setenv("FLE_BENCH_DIR", "refs")
-    assert bench_dir() == (tmp_path / "refs").resolve()

@@ -1,13 +1,11 @@
-"""``fle bench``: environment and trainer throughput against reference implementations
-(docs/performance.md).
+"""``fle bench``: the throughput of the project's own environments and trainer (docs/performance.md).
 
-    fle bench env --help      # our Waterworld against PettingZoo's waterworld_v4
-    fle bench train --help    # the trainer against a plain loop, BenchMARL and the matmul peak
+    fle bench env --help      # our batched Waterworld
+    fle bench train --help    # the trainer against a plain loop, the matmul peak, and itself
 
-The references need packages the project does not use, so each runs in a virtual environment of
-its own, created on first use by ``fle.bench.common.ensure_venv`` under ``.bench/`` in the working directory
-(or the folder ``FLE_BENCH_DIR`` names) and reused afterwards: the benchmarks need nothing
-outside the installed package.
+The benchmarks against references that need packages the project does not use (PettingZoo
+1.25's waterworld_v4, BenchMARL) are in the repository's ``benchmarks/`` folder, beside the
+package, each with its own environment (benchmarks/README.md).
 """
 
 from __future__ import annotations

@@ -2,7 +2,9 @@
 
 1. against a plain per-agent PyTorch loop (update rounds per second, same sizes);
 2. against BenchMARL's MADDPG on 2-walker Multi-Walker (env frames and updates per second,
-   identical settings on both sides), at BenchMARL's defaults and at the paper's sizes;
+   identical settings on both sides), at BenchMARL's defaults and at the paper's sizes: BenchMARL
+   needs an environment of its own, so this item is ``benchmarks/train_benchmarl.py``
+   (benchmarks/README.md), which times our side with ``trainer_rates`` here;
 3. against the hardware: matmul FLOP per second of a whole update step at the paper's sizes
    over this machine's measured matmul peak;
 4. memory: replay bytes per stored transition over one copy of (obs, action, reward, done);
@@ -36,7 +38,7 @@ from fle.bench import plain_loop
 from fle.bench.common import machine_info
 from fle.buffer import Batch, ReplayBuffer
 from fle.config import build_config
-from fle.fields import ArgParser, bounded
+from fle.fields import ArgParser, ConfigError, bounded
 from fle.system import tune_allocator
 from fle.training import make_env, make_loop
 
@@ -177,31 +179,6 @@ def trainer_rates(settings: dict, iterations: int, env_preset: str = "default") 
         env.close()
     return {"frames_per_s": (c.env_steps - frames0) / wall, "updates_per_s": (c.updates - updates0) / wall,
             "wall_s": wall, "iterations": iterations}
-
-
-def vs_benchmarl(budget_s: float, threads: int | None, repeats: int) -> dict:
-    """Both sides in turn, ``repeats`` times (BenchMARL, ours, BenchMARL, ours, ...), keeping
-    each side's best run: a slow phase of the machine then does not decide the ratio."""
-    from fle.bench import benchmarl_ref
-
-    out = {}
-    for name, settings in (("default", dict(benchmarl_ref.BENCHMARL_DEFAULTS)), ("paper", benchmarl_ref.paper_settings())):
-        pairs = []
-        for _ in range(repeats):
-            ref = benchmarl_ref.benchmarl_rates(settings, budget_s, threads=threads)
-            used = ref["settings"]
-            ours = trainer_rates({**used, "torch_threads": threads or 0}, used["n_iters"])
-            pairs.append({"ours": ours, "benchmarl": ref, "ratio": ours["frames_per_s"] / ref["frames_per_s"]})
-        ours = max((p["ours"] for p in pairs), key=lambda r: r["frames_per_s"])
-        ref = max((p["benchmarl"] for p in pairs), key=lambda r: r["frames_per_s"])
-        ratio = ours["frames_per_s"] / ref["frames_per_s"]
-        out[name] = {"ours": ours, "benchmarl": ref, "ratio": ratio, "updates_ratio": ours["updates_per_s"] / ref["updates_per_s"],
-                     "pair_ratios": [p["ratio"] for p in pairs]}
-        print(f"[2] BenchMARL {name}: ours {ours['frames_per_s']:.0f} frames/s, {ours['updates_per_s']:.1f} updates/s; "
-              f"BenchMARL {ref['frames_per_s']:.0f} frames/s, {ref['updates_per_s']:.1f} updates/s: {ratio:.2f}x frames "
-              f"(best of {repeats} alternating runs each; run by run: "
-              f"{', '.join(f'{p:.2f}x' for p in out[name]['pair_ratios'])})")
-    return out
 
 
 def step_time_by_n(seconds: float) -> dict:
@@ -370,16 +347,16 @@ def main(argv: list[str]) -> int:
     p.add_argument("--seconds", type=positive, default=4.0,
                    help="timing per measurement (items 1, 3, 5; items 1 and 3 share 3x this over their sides)")
     p.add_argument("--threads", type=bounded(int, min=1), default=1, help="torch threads on both sides (default 1)")
-    p.add_argument("--benchmarl-budget", type=positive, default=180.0, help="seconds per BenchMARL run")
-    p.add_argument("--benchmarl-repeats", type=bounded(int, min=1), default=2,
-                   help="alternating runs of each side for item 2; the best of each counts (default 2)")
-    p.add_argument("--skip-benchmarl", action="store_true", help="skip item 2 (it installs BenchMARL once)")
-    p.add_argument("--items", type=bounded(int, min=1, max=8), nargs="+", default=list(range(1, 8)),
-                   help="the items to run (default: 1-7; 8, the paper preset as run, only when named)")
+    p.add_argument("--items", type=bounded(int, min=1, max=8), nargs="+", default=[1, 3, 4, 5, 6, 7],
+                   help="the items to run (default: 1 and 3-7; 8, the paper preset as run, only when named; "
+                        "2 is benchmarks/train_benchmarl.py)")
     p.add_argument("--device", choices=("auto", "cpu", "cuda"), default="cpu",
                    help="where item 8's paper-preset learners run (default cpu; auto: cuda when there is one)")
     args = p.parse_args(argv)
     items = set(args.items)
+    if 2 in items:
+        raise ConfigError("--items: item 2 (against BenchMARL) needs BenchMARL in an environment of its own: "
+                          "python benchmarks/train_benchmarl.py (benchmarks/README.md)")
     torch.set_num_threads(args.threads)
     tune_allocator()  # for both sides alike: they run in this process
     result = {"machine": machine_info(), "settings": {"threads": args.threads, "seconds": args.seconds}}
@@ -407,11 +384,6 @@ def main(argv: list[str]) -> int:
         from fle.training import resolve_device
 
         result["paper_preset"] = paper_preset_rates(args.seconds, resolve_device(args.device))
-    if 2 in items and not args.skip_benchmarl:
-        bm = vs_benchmarl(args.benchmarl_budget, args.threads, args.benchmarl_repeats)
-        result["vs_benchmarl"] = bm
-        result["vs_benchmarl_ratio_default"] = bm["default"]["ratio"]
-        result["vs_benchmarl_ratio_paper"] = bm["paper"]["ratio"]
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2, default=float) + "\n")
     return 0

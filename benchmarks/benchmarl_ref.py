@@ -1,9 +1,9 @@
-"""Reference 2 of ``fle bench train``: BenchMARL's MADDPG on PettingZoo Multi-Walker (2 walkers).
+"""Item 2 of the trainer benchmark: BenchMARL's MADDPG on PettingZoo Multi-Walker (2 walkers).
 
 BenchMARL needs its own pins of torch, torchrl and tensordict, so it never runs in the project's
-environment: ``fle.bench.common.ensure_venv`` creates (once, then reuses) an isolated virtual
+environment: ``refenv.ensure_venv`` creates (once, then reuses) an isolated virtual
 environment, ``benchmarl-venv``, and :func:`benchmarl_rates`
-runs ``_benchmarl_worker.py`` with that environment's python as a subprocess, which prints one
+runs ``benchmarl_worker.py`` with that environment's python as a subprocess, which prints one
 JSON line. The worker builds the run with BenchMARL's Experiment API (``ExperimentConfig``,
 ``MaddpgConfig``, ``MlpConfig``, ``PettingZooTask.MULTIWALKER``) on CPU, with evaluation,
 rendering, loggers, json output and checkpoints off, and stops after ``n_iters`` timed
@@ -52,10 +52,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from fle.bench.common import BenchError, ensure_venv, isolated_env, last_error_line
+from refenv import BenchError, ensure_venv, isolated_env, last_error_line
+
 from fle.fields import ConfigError, F, coerce_fields
 
-WORKER = Path(__file__).resolve().with_name("_benchmarl_worker.py")
+WORKER = Path(__file__).resolve().with_name("benchmarl_worker.py")
 
 # torch is pinned to the version of the project's environment so that pip takes the CPU wheel
 # already on this machine instead of resolving a multi-GB CUDA build; the other pins are the

@@ -1,12 +1,12 @@
 """Times BenchMARL's MADDPG on PettingZoo Multi-Walker; runs inside BenchMARL's own virtual env.
 
-This file is executed as a script by ``fle.bench.benchmarl_ref`` with the python of the isolated
+This file is executed as a script by ``benchmarl_ref.py`` with the python of the isolated
 environment ``benchmarl-venv``. It must not import ``fle`` (that package is not
 installed there, and the reference must not share code with the side it is compared against).
 
 Usage::
 
-    python _benchmarl_worker.py run '<settings JSON>'
+    python benchmarl_worker.py run '<settings JSON>'
 
 The last line on stdout is one JSON object (it also prints one, marked
 ``"partial": true``, after every timed iteration, so that a run killed at the parent's hard time
@@ -238,7 +238,7 @@ def main(argv: list[str]) -> int:
         if argv[:1] == ["run"] and len(argv) == 2:
             result = _run(json.loads(argv[1]))
         else:
-            print("usage: _benchmarl_worker.py run '<settings JSON>'", file=sys.stderr)
+            print("usage: benchmarl_worker.py run '<settings JSON>'", file=sys.stderr)
             return 2
     except BaseException as err:  # also as JSON, so the parent can show one line
         _emit({"error": f"{type(err).__name__}: {err}"})

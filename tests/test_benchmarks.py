@@ -1,0 +1,106 @@
+"""The benchmarks: the package installs nothing (the references that need packages of their own
+live in benchmarks/, beside it), `fle bench` keeps what needs no reference, and the scripts of
+benchmarks/ parse their flags as `fle` does."""
+
+import ast
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fle.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCHMARKS = ROOT / "benchmarks"
+# Creating an environment or running pip: the venv module, virtualenv, ensurepip, pip as a program.
+INSTALLS = re.compile(r"\bvenv\b|virtualenv|ensurepip|\bimport pip\b|-m\s*['\"]?\s*,?\s*['\"]?pip\b|['\"]pip['\"]")
+
+
+def benchmark(name: str, monkeypatch):
+    """``benchmarks/<name>.py`` imported as its sibling scripts see each other (benchmarks/ first
+    on the path)."""
+    import importlib
+
+    monkeypatch.syspath_prepend(str(BENCHMARKS))
+    return importlib.import_module(name)
+
+
+def run_by_a_process(tree: ast.AST) -> list[ast.Constant]:
+    """The string constants inside a call of ``subprocess.*``, ``os.system`` or ``os.exec*``: what
+    the module runs as a program."""
+    out = []
+    for node in ast.walk(tree):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                and isinstance(node.func.value, ast.Name) and node.func.value.id in ("subprocess", "os")
+                and (node.func.value.id == "subprocess" or node.func.attr == "system" or node.func.attr.startswith("exec"))):
+            out += [n for n in ast.walk(node) if isinstance(n, ast.Constant) and isinstance(n.value, str)]
+    return out
+
+
+def test_the_package_installs_nothing():
+    """No module under fle/ creates a virtual environment or runs pip (STYLE 14). "pip install"
+    may appear only as advice in a message (``not installed: pip install 'fle[sweep]'``)."""
+    found = []
+    for path in sorted((ROOT / "fle").rglob("*.py")):
+        text = path.read_text(encoding="utf-8")
+        found += [f"{path.relative_to(ROOT)}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1)
+                  if INSTALLS.search(line)]
+        found += [f"{path.relative_to(ROOT)}:{n.lineno}: runs {n.value!r}" for n in run_by_a_process(ast.parse(text))
+                  if "pip" in n.value.split() or "install" in n.value.split()]
+    assert not found, "\n".join(found)
+
+
+def test_the_check_finds_an_install(tmp_path):
+    for line in ('subprocess.run([sys.executable, "-m", "venv", str(path)])',
+                 'subprocess.run([python, "-m", "pip", "install", "benchmarl"])', "import venv"):
+        assert INSTALLS.search(line), line
+    tree = ast.parse('subprocess.run("pip install benchmarl", shell=True)\nraise ImportError("x: pip install y")\n')
+    assert [n.value for n in run_by_a_process(tree)] == ["pip install benchmarl"]
+
+
+def test_reference_environments_live_beside_the_work_not_the_package(tmp_path, monkeypatch):
+    refenv = benchmark("refenv", monkeypatch)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("FLE_BENCH_DIR", raising=False)
+    assert refenv.bench_dir() == (tmp_path / ".bench").resolve()  # absolute: pip runs elsewhere
+    monkeypatch.setenv("FLE_BENCH_DIR", "refs")
+    assert refenv.bench_dir() == (tmp_path / "refs").resolve()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--env", "multiwalker", "--agents", "2"], "no reference for 'multiwalker'"),
+    (["--env", "waterworld", "--agents", "0"], "--agents: got 0, must be >= 1"),
+    (["--env", "waterworld", "--agents", "2", "--seconds", "0"], "--seconds: got 0.0"),
+])
+def test_the_reference_env_benchmark_refuses_bad_flags_in_one_line(argv, message, capsys, monkeypatch):
+    refenv, pz125 = benchmark("refenv", monkeypatch), benchmark("waterworld_pz125", monkeypatch)
+    assert refenv.run(pz125.main, argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and err.startswith("error: ")
+
+
+def test_the_benchmark_scripts_start_from_their_folder():
+    """Run as the README says (``python benchmarks/<name>.py``), from anywhere: --help needs no
+    reference environment."""
+    for name in ("waterworld_pz125", "train_benchmarl"):
+        r = subprocess.run([sys.executable, str(BENCHMARKS / f"{name}.py"), "--help"], capture_output=True,
+                           text=True, timeout=120, cwd=ROOT / "tests")
+        assert r.returncode == 0 and "usage:" in r.stdout, r.stderr
+
+
+def test_bench_env_measures_our_env_alone(tmp_path, capsys):
+    out = tmp_path / "env.json"
+    assert main(["bench", "env", "--env", "waterworld", "--agents", "2", "--n-envs", "2", "--seconds", "0.05",
+                 "--json", str(out)]) == 0
+    assert re.search(r"waterworld N=2 +ours \(B=2\) +[\d,]+ agent-steps/s", capsys.readouterr().out)
+    doc = json.loads(out.read_text())
+    assert doc["results"][0]["n_agents"] == 2 and doc["results"][0]["ours_agent_steps_per_s"] > 0
+
+
+def test_bench_train_points_item_2_to_the_benchmarks_folder(capsys):
+    assert main(["bench", "train", "--items", "2"]) == 2
+    err = capsys.readouterr().err
+    assert "benchmarks/train_benchmarl.py" in err and err.count("\n") == 1

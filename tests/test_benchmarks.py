@@ -5,6 +5,7 @@ benchmarks/ parse their flags as `fle` does."""
 import ast
 import json
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,8 +16,10 @@ from fle.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
-# Creating an environment or running pip: the venv module, virtualenv, ensurepip, pip as a program.
-INSTALLS = re.compile(r"\bvenv\b|virtualenv|ensurepip|\bimport pip\b|-m\s*['\"]?\s*,?\s*['\"]?pip\b|['\"]pip['\"]")
+# Creating an environment or running an installer: the venv module, virtualenv, ensurepip, pip
+# imported or run as a program (``-m pip`` or the string "pip"), uv.
+INSTALLS = re.compile(r"\bvenv\b|virtualenv|ensurepip|\b(?:import|from) pip\b|-m\s*['\"]?\s*,?\s*['\"]?pip\b"
+                      r"|['\"](?:pip|pip3|uv)['\"]")
 
 
 def benchmark(name: str, monkeypatch):
@@ -40,25 +43,46 @@ def run_by_a_process(tree: ast.AST) -> list[ast.Constant]:
     return out
 
 
-def test_the_package_installs_nothing():
-    """No module under fle/ creates a virtual environment or runs pip (STYLE 14). "pip install"
-    may appear only as advice in a message (``not installed: pip install 'fle[sweep]'``)."""
+def installs_in(package: Path) -> list[str]:
+    """Every line of ``package``'s modules that creates a virtual environment or runs an
+    installer; "pip install" may appear only as advice in a message (``not installed: pip
+    install 'fle[sweep]'``), which is not run."""
     found = []
-    for path in sorted((ROOT / "fle").rglob("*.py")):
+    for path in sorted(package.rglob("*.py")):
         text = path.read_text(encoding="utf-8")
-        found += [f"{path.relative_to(ROOT)}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1)
-                  if INSTALLS.search(line)]
-        found += [f"{path.relative_to(ROOT)}:{n.lineno}: runs {n.value!r}" for n in run_by_a_process(ast.parse(text))
+        name = path.relative_to(package.parent)
+        found += [f"{name}:{i}: {line.strip()}" for i, line in enumerate(text.splitlines(), 1) if INSTALLS.search(line)]
+        found += [f"{name}:{n.lineno}: runs {n.value!r}" for n in run_by_a_process(ast.parse(text))
                   if "pip" in n.value.split() or "install" in n.value.split()]
+    return found
+
+
+def test_the_package_installs_nothing():
+    """No module under fle/ creates a virtual environment or installs a package (STYLE 14)."""
+    found = installs_in(ROOT / "fle")
     assert not found, "\n".join(found)
 
 
-def test_the_check_finds_an_install(tmp_path):
-    for line in ('subprocess.run([sys.executable, "-m", "venv", str(path)])',
-                 'subprocess.run([python, "-m", "pip", "install", "benchmarl"])', "import venv"):
-        assert INSTALLS.search(line), line
-    tree = ast.parse('subprocess.run("pip install benchmarl", shell=True)\nraise ImportError("x: pip install y")\n')
-    assert [n.value for n in run_by_a_process(tree)] == ["pip install benchmarl"]
+@pytest.mark.parametrize("planted", [
+    'subprocess.run([sys.executable, "-m", "venv", str(path)])',
+    'subprocess.check_call([python, "-m", "pip", "install", "benchmarl"])',
+    'subprocess.run("pip install benchmarl", shell=True)',
+    'os.system("conda install -y benchmarl")',
+    "import venv",
+    "from pip._internal.cli.main import main",
+    'subprocess.run(["uv", "pip", "install", "benchmarl"])',
+])
+def test_the_check_finds_an_install_planted_in_a_copy(tmp_path, planted):
+    shutil.copytree(ROOT / "fle", tmp_path / "fle", ignore=shutil.ignore_patterns("__pycache__"))
+    module = tmp_path / "fle" / "bench" / "common.py"
+    module.write_text(module.read_text(encoding="utf-8") + f"\nimport os, subprocess, sys\n{planted}  # planted\n")
+    found = installs_in(tmp_path / "fle")
+    assert found and all("fle/bench/common.py" in f for f in found), found
+
+
+def test_advice_to_install_is_not_an_install():
+    tree = ast.parse('raise ImportError("not installed: pip install \'fle[sweep]\'")\n')
+    assert run_by_a_process(tree) == [] and not INSTALLS.search("not installed: pip install 'fle[sweep]'")
 
 
 def test_reference_environments_live_beside_the_work_not_the_package(tmp_path, monkeypatch):

@@ -1,5 +1,5 @@
-"""Imports flow one way: the layer contract of pyproject.toml ([tool.importlinter]) holds for
-the package, and the checker fails on an upward import planted in a copy of it."""
+"""Imports flow one way: the contracts of pyproject.toml ([tool.importlinter]) hold for the
+package, and the checker fails on a forbidden import planted in a copy of it."""
 
 import shutil
 import subprocess
@@ -32,6 +32,8 @@ def test_the_package_keeps_its_layers():
     ("sweep.py", "import fle.inspection"),             # two modules of one layer
     ("analysis/plots.py", "import fle.training"),      # a report reaching into the trainer
     ("analysis/stats.py", "import fle.analysis.runs"),  # the statistics are functions of numbers
+    ("analysis/tables.py", "import torch"),            # a report that would need the trainer's library
+    ("evalmodes.py", "import fle.config"),             # the modes' names sit below the config
 ])
 def test_a_planted_upward_import_breaks_the_contract(tmp_path, module, planted):
     shutil.copytree(ROOT / "fle", tmp_path / "fle", ignore=shutil.ignore_patterns("__pycache__"))

@@ -64,7 +64,7 @@ def build_parser() -> ArgParser:
     preset_steps = "".join(f"; the {name} preset's {layer['steps']}" for name, layer in PRESETS.items()
                            if "steps" in layer)
     t.add_argument("--env", help=f"environment: {', '.join(env_names())} (see `fle list`) "
-                   f"or pettingzoo:<module path> (default {default('env')})")
+                   f"pettingzoo:<module path> or vmas:<scenario> (default {default('env')})")
     t.add_argument("--agents", type=str, help=f"number of agents (default {default('agents')}); "
                    "each env's range: `fle list`")
     t.add_argument("--algo", help=f"{either(algo_names())} (default {default('algo')})")
@@ -306,6 +306,7 @@ def cmd_render(args) -> int:
 def cmd_list(args) -> int:
     from fle.algos import ALGOS
     from fle.envs.registry import env_names, get_env_spec
+    from fle.versions import installed
 
     print("environments:")
     for name in env_names():
@@ -313,6 +314,8 @@ def cmd_list(args) -> int:
         hi = "any" if spec.max_agents is None else spec.max_agents
         print(f"  {name:12s} agents {spec.min_agents}..{hi}; presets: default, {', '.join(spec.presets)}; {spec.description}")
     print("  pettingzoo:<module path>  any PettingZoo ParallelEnv with Box actions, e.g. pettingzoo:mpe2.simple_spread_v4")
+    vmas = f"vmas {installed('vmas')} installed" if installed("vmas") else "needs pip install -e '.[vmas]'"
+    print(f"  vmas:<scenario>  a VMAS scenario with continuous actions, batched natively ({vmas}), e.g. vmas:transport")
     print("algorithms:")
     for name, spec in ALGOS.items():
         print(f"  {name:12s} {spec.description}")

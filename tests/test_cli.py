@@ -148,6 +148,15 @@ BAD = [
 ]
 
 
+def test_vmas_without_its_extra_is_one_line_naming_the_install(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "vmas", None)  # as if not installed: importing it fails
+    out = tmp_path / "run"
+    assert main(["train", "--env", "vmas:transport", "--agents", "4", "--out", str(out), *TINY]) == 2
+    err = capsys.readouterr().err
+    assert err == "error: env 'vmas:transport' needs vmas, which is not installed: pip install -e '.[vmas]'\n"
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("args,message", BAD, ids=[m for _, m in BAD])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, args, message):
     out = tmp_path / "never"

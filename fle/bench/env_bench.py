@@ -2,6 +2,9 @@
 
 ``fle bench env --env waterworld --agents N [N ...] [--n-envs B] [--seconds S] [--json PATH]``
 
+(``--env vmas:<scenario>`` times the VMAS adapter against VMAS itself instead:
+``fle/bench/vmas_bench.py``.)
+
 For each N, it times random-action steps of our batched environment (``B`` copies, the
 ``paper`` preset) and of the reference implementation, and prints agent-steps per second of
 both and their ratio. An agent-step is one agent acting once: a batched step of ours counts
@@ -68,7 +71,8 @@ print(json.dumps({"agent_steps_per_s": agent_steps / elapsed, "pettingzoo": pett
 
 def _parser() -> ArgParser:
     p = ArgParser(prog="fle bench env", description="Agent-steps per second: our env vs the reference.")
-    p.add_argument("--env", required=True, help="environment to benchmark: waterworld")
+    p.add_argument("--env", required=True, help="environment to benchmark: waterworld (against PettingZoo's "
+                   "waterworld_v4) or vmas:<scenario> (the adapter against VMAS stepped directly)")
     p.add_argument("--agents", type=bounded(int, min=1), nargs="+", required=True, metavar="N", help="agent counts")
     p.add_argument("--n-envs", type=bounded(int, min=1), default=256, metavar="B",
                    help="copies in our batch (default 256)")
@@ -80,8 +84,11 @@ def _parser() -> ArgParser:
 
 def main(argv: list[str]) -> int:
     args = _parser().parse_args(argv)
+    if args.env.startswith("vmas:"):
+        return vmas_main(args)
     if args.env != "waterworld":
-        raise ConfigError(f"--env: no reference for '{args.env}'; the benchmarked env is waterworld")
+        raise ConfigError(f"--env: no reference for '{args.env}'; the benchmarked envs are waterworld and "
+                          "vmas:<scenario>")
     try:
         python = ensure_venv("pz125-venv", REFERENCE_REQUIREMENTS)
         results = []
@@ -106,6 +113,28 @@ def main(argv: list[str]) -> int:
                           "versions": versions},
             "results": results,
         }
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+def vmas_main(args) -> int:
+    """The adapter against VMAS stepped directly (``fle/bench/vmas_bench.py``)."""
+    from fle.bench.vmas_bench import SLICES, agent_steps_per_s
+    from fle.envs.registry import get_env_spec
+
+    get_env_spec(args.env)  # an unknown scenario, or VMAS not installed: one line, before any timing
+    results = []
+    for n in args.agents:
+        row = agent_steps_per_s(args.env, n, args.n_envs, args.seconds)
+        results.append(row)
+        print(f"{args.env} N={n:<3d} B={args.n_envs} on {row['device']}: adapter "
+              f"{row['adapter_agent_steps_per_s']:>12,.0f} agent-steps/s   direct (vmas {row['vmas']}) "
+              f"{row['direct_agent_steps_per_s']:>12,.0f} agent-steps/s   adapter/direct "
+              f"{row['adapter_over_direct']:.3f} (median of {SLICES} interleaved slice pairs)")
+    if args.json:
+        report = {"env": args.env, "n_envs": args.n_envs, "seconds": args.seconds, "machine": machine_info(),
+                  "results": results}
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
     return 0

@@ -33,7 +33,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from fle.algos import ALGOS
 from fle.bench import plain_loop
-from fle.bench.common import machine_info
+from fle.bench.common import interleaved_rates, machine_info, slice_ratio
 from fle.buffer import Batch, ReplayBuffer
 from fle.config import build_config
 from fle.fields import ArgParser, bounded
@@ -60,35 +60,6 @@ def random_batch(n_agents: int, batch: int, obs_dim: int = OBS_DIM, act_dim: int
               torch.randn(batch, n_agents, generator=g), torch.randn(batch, n_agents, obs_dim, generator=g),
               torch.zeros(batch))
     return b if device is None else Batch(*(t.to(device) for t in b))
-
-
-def interleaved_rates(work: dict, seconds: float, slices: int = 10) -> dict:
-    """Rates of several kinds of work measured in turn, for ratios that the machine's noise
-    does not bend: ``work`` maps a name to ``(step, units)``, a callable and the units one call
-    does (rounds, FLOP). Every name gets ``slices`` short slices of ``seconds / slices`` in all,
-    run round-robin, so that a slow phase of the machine (other tenants, clock changes) reaches
-    every side alike. Returns, per name, the best slice's rate (units per second) and every
-    slice's rate, in order."""
-    for step, _ in work.values():  # warm-up: allocator, BLAS and oneDNN settle
-        for _ in range(3):
-            step()
-    per_slice = seconds / slices / len(work)
-    rates = {name: [] for name in work}
-    for _ in range(slices):
-        for name, (step, units) in work.items():
-            t, k = time.perf_counter(), 0
-            while k == 0 or time.perf_counter() - t < per_slice:
-                step()
-                k += 1
-            rates[name].append(k * units / (time.perf_counter() - t))
-    return {name: {"best": max(r), "slices": r} for name, r in rates.items()}
-
-
-def slice_ratio(rates: dict, a: str, b: str) -> dict:
-    """Ratio of ``a`` over ``b``: of the best slices, and the median of slice-by-slice ratios
-    (the two sides' slices ran next to each other)."""
-    pairs = sorted(x / y for x, y in zip(rates[a]["slices"], rates[b]["slices"]))
-    return {"ratio": rates[a]["best"] / rates[b]["best"], "ratio_median": pairs[len(pairs) // 2]}
 
 
 def update_flops(learner, batch: Batch) -> int:

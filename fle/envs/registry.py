@@ -17,6 +17,7 @@ from fle.envs.spec import REGISTRY, EnvError, EnvSpec
 from fle.fields import coerce_fields, did_you_mean
 
 _GENERIC_PREFIX = "pettingzoo:"
+_VMAS_PREFIX = "vmas:"
 
 
 def env_names() -> list[str]:
@@ -30,10 +31,14 @@ def get_env_spec(name: str) -> EnvSpec:
         from fle.envs.pettingzoo_adapter import generic_spec  # imports Gymnasium: see _load_builtins
 
         return generic_spec(name[len(_GENERIC_PREFIX):])
+    if name.startswith(_VMAS_PREFIX):
+        from fle.envs.vmas_adapter import vmas_spec  # imports VMAS (an optional extra) only when asked
+
+        return vmas_spec(name[len(_VMAS_PREFIX):])
     if name not in REGISTRY:
         raise EnvError(
-            f"unknown env '{name}'{did_you_mean(name, env_names())}: choose one of {', '.join(env_names())} "
-            f"or '{_GENERIC_PREFIX}<module path>'"
+            f"unknown env '{name}'{did_you_mean(name, env_names())}: choose one of {', '.join(env_names())}, "
+            f"'{_GENERIC_PREFIX}<module path>' or '{_VMAS_PREFIX}<scenario>'"
         )
     return REGISTRY[name]
 

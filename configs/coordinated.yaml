@@ -14,7 +14,7 @@
 # to the team 22.8; the paper's FLE at initialisation moves the actions by a std of 0.046 with a
 # cross-agent correlation of 0.007 and makes 0; the coordinated design below 0.42 and 1.00, 23.4.
 #
-# Arms, written before the runs (every arm algo_defaults: false, its settings named here):
+# Arms, written before the runs (every arm recipe: text, its settings named here):
 #   maddpg                   independent OU per agent (the paper's baseline)
 #   maddpg ou_corr=1         one OU process broadcast to the team
 #   maddpg ou_corr=1 out_init=0.003   the same with the coordinated FLE's small tanh layer: shared
@@ -46,7 +46,7 @@
 #                session of a 2-core machine for the N = 5 part's 35 runs: measured, a MADDPG run
 #                of this file made ~260 env steps/s with two runs and other work on 2 cores)
 #   learner      the `cpu` preset's, as in the pilot (configs/sweeps/pilot_2m.yaml)
-algo_defaults: false
+recipe: text
 eval_every: 10000
 eval_episodes: 10
 log_every: 2000

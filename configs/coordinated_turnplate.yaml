@@ -12,7 +12,7 @@
 # The wall before it: `python scripts/exploration_wall.py` (results/coordinated/wall.md). The
 # success statistic is `turned` (share of episodes that turn the plate): metrics and tests as in
 # configs/coordinated.yaml, with `turned` for joint captures (`--stat turned`).
-algo_defaults: false
+recipe: text
 steps: 30000
 n_envs: 8
 update_every: 4

@@ -8,9 +8,9 @@
 # and update schedule. It is sized for about a minute per run on one CPU thread (120 runs in
 # about half an hour on 2 cores); docs/experiments.md gives the timings and the results.
 
-# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
-algo_defaults: false
+# FLE as the paper's text states it, without `fle`'s extensions (the `cpu` preset's own recipe,
+# chosen by the latent study: docs/latent.md); an arm with them sets recipe: [fle].
+recipe: text
 steps: 30000
 n_envs: 8
 # One update round every 4 iterations of the 8 copies, one gradient step each: 1 update per

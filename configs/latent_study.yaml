@@ -25,9 +25,9 @@
 # a joint-update FLE run takes ~40 s on Two Cars N = 2 and ~55 s on Turnplate N = 5; a
 # sequential one ~3.4x that on Turnplate N = 5 (docs/latent.md gives the wall times).
 
-# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); an arm with those defaults sets algo_defaults: [true].
-algo_defaults: false
+# FLE as the paper's text states it, without `fle`'s extensions (the `cpu` preset's own recipe,
+# chosen by this study: docs/latent.md); an arm with them sets recipe: [fle].
+recipe: text
 steps: 30000
 n_envs: 8
 update_every: 4

@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from fle.config import PRESETS, Config, check_file_layer, load_yaml, to_dict
+from fle.config import PRESETS, RECIPES, Config, build_config, check_file_layer, load_yaml, to_dict
 from fle.evalmodes import EVAL_MODES, LATENT_MODES
 from fle.fields import ArgParser, ConfigError, bounded, did_you_mean, parse_sets
 
@@ -68,7 +68,10 @@ def build_parser() -> ArgParser:
     t.add_argument("--agents", type=str, help=f"number of agents (default {default('agents')}); "
                    "each env's range: `fle list`")
     t.add_argument("--algo", help=f"{either(algo_names())} (default {default('algo')})")
-    t.add_argument("--preset", help=f"hyperparameter preset: {either(PRESETS)} (default {default('preset')})")
+    t.add_argument("--preset", help=f"size preset: {either(PRESETS)}, sizes and budget only "
+                   f"(default {default('preset')})")
+    own = ", ".join(f"{name}: {layer['recipe']}" for name, layer in PRESETS.items())
+    t.add_argument("--recipe", help=f"training recipe: {either(RECIPES)} (default: the preset's own; {own})")
     t.add_argument("--steps", type=str, help=f"env steps to train for (default {default('steps')}{preset_steps})")
     t.add_argument("--seed", type=str, help=f"seed of every random generator (default {default('seed')})")
     t.add_argument("--out", help="run folder (default runs/<env>-<algo>-n<agents>-s<seed>)")
@@ -100,7 +103,7 @@ def build_parser() -> ArgParser:
     r.add_argument("--fps", type=bounded(int, min=1), default=25, help="frames per second (default 25)")
     r.add_argument("--no-progress", action="store_true", help="no progress bar")
 
-    ls = sub.add_parser("list", help="registered environments, algorithms and presets")
+    ls = sub.add_parser("list", help="registered environments, algorithms, presets and recipes")
     ls.add_argument("--env", help="also list this environment's settings")
     p.commands = [*sub.choices, *PASSTHROUGH]  # every command, for the messages that name them
     return p
@@ -109,19 +112,19 @@ def build_parser() -> ArgParser:
 def config_from_args(args) -> tuple[Config, dict[str, str]]:
     """The config ``fle train`` resolves from its flags, and the library releases recorded in the
     ``--config`` file where it is a run's own config.yaml (``{}`` otherwise)."""
-    from fle.runs import RECORD_KEY, RunError, run_settings
+    from fle.runs import LEGACY_KEY, RECORD_KEY, RunError, run_settings
     from fle.training import make_config
 
     layers, recorded = [], {}
     if args.config:
         values = load_yaml(args.config)
-        if RECORD_KEY in values:  # a run's resolved config: its settings, read as a resume reads them
+        if RECORD_KEY in values or LEGACY_KEY in values:  # a run's config: read as a resume reads it
             try:
                 values, recorded = run_settings(values)
             except RunError as exc:
                 raise ConfigError(f"config file '{args.config}': {exc}") from None
         layers.append(check_file_layer(values, args.config))
-    flags = {k: getattr(args, k) for k in ("env", "agents", "algo", "preset", "steps", "seed", "out", "device")
+    flags = {k: getattr(args, k) for k in ("env", "agents", "algo", "preset", "recipe", "steps", "seed", "out", "device")
              if getattr(args, k) is not None}
     if args.no_progress:
         flags["progress"] = False
@@ -150,7 +153,7 @@ def cmd_train(args) -> int:
         run = RunFolder(args.resume)
         saved = run.read_config()
         if args.set or args.config or any(getattr(args, k) is not None for k in
-                                          ("env", "agents", "algo", "preset", "seed", "out", "device")):
+                                          ("env", "agents", "algo", "preset", "recipe", "seed", "out", "device")):
             raise ConfigError("--resume continues a run with its own config: only --steps (to extend it) "
                               "and --no-progress may be given")
         extra = {"steps": args.steps} if args.steps is not None else {}
@@ -316,11 +319,15 @@ def cmd_list(args) -> int:
     print("algorithms:")
     for name, spec in ALGOS.items():
         print(f"  {name:12s} {spec.description}")
-        if spec.defaults:  # its own settings, above the fields' defaults and below a preset
-            print(f"  {'':12s} defaults: {', '.join(f'{k}={v}' for k, v in spec.defaults.items())}")
-    print("presets:")
+    print("presets (--preset: sizes and budget; a few of its values):")
     for name in PRESETS:
-        print(f"  {name}")
+        c = build_config({"preset": name})
+        print(f"  {name:12s} steps {c.steps}, n_envs {c.n_envs}, batch {c.batch_size}, actor {list(c.actor_hidden)}, "
+              f"critic {list(c.critic_hidden)}; its own recipe: {c.recipe}")
+    print("recipes (--recipe: how it trains, over the preset):")
+    for name, layer in RECIPES.items():
+        values = ", ".join(f"{k}={v}" for k, v in layer.items()) or "(none: the fields' own defaults)"
+        print(f"  {name:12s} {values}")
     if args.env:
         spec = get_env_spec(args.env)
         print(f"settings of {args.env} (--set env.<key>=<value>):")

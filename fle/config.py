@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import yaml
 
@@ -29,11 +29,11 @@ class Config:
     env: str = F("two_cars", "Environment name (see `fle list`), or 'pettingzoo:<module path>'.")
     agents: int = F(2, "Number of agents.", min=1)
     algo: str = F("maddpg", "Algorithm, a name `fle list` shows.")
-    preset: str = F("cpu", "Hyperparameter preset: 'cpu' (default, small and fast) or 'paper'.")
-    algo_defaults: bool = F(True, "Use the algorithm's own defaults (`fle list`; fle's are the latent study's "
-                            "choice, docs/latent.md); false: the fields' own, for fle FLE as the paper's text "
-                            "states it. Only fills what no layer sets; the paper preset names every setting "
-                            "the latent study varies, so it is the paper either way.")
+    preset: str = F("cpu", "Size preset (`fle list`): 'cpu' (small and fast) or 'paper' (Sec. 4.2's sizes and "
+                    "budget). Sets sizes and cadence only; what is trained is the recipe's.")
+    recipe: str = F("", "Training recipe (`fle list`): 'text' (the paper's text: the fields' own defaults), 'paper' "
+                    "(the paper as run: the first author's code where the text is silent) or 'fle' (the "
+                    "library's extensions); empty: the preset's own (cpu: fle, paper: paper).")
     env_preset: str = F("paper", "Environment preset (see `fle list`); 'default' for the env's own defaults.")
     steps: int = F(20_000, "Environment steps to train for (summed over the n_envs copies).", min=1)
     seed: int = F(0, "Seed of every random generator (Python, NumPy, torch, environments).", min=0)
@@ -134,30 +134,54 @@ class Config:
     progress: bool = F(True, "Show a progress bar.")
 
 
+# Two independent groups of settings (docs/design.md, "Presets and recipes"): a preset says how big
+# and how long, a recipe how to train. Neither sets a field of the other (a test checks it).
 PRESETS: dict[str, dict[str, Any]] = {
     # Sized so that a run learns something visible in minutes on 2 CPU cores.
-    "cpu": {"torch_threads": 1},
+    "cpu": {"recipe": "fle", "torch_threads": 1},
     # Section 4.2 of the paper, one update per environment step as in Algorithm 1.
     "paper": {
+        "recipe": "paper",
         "actor_hidden": (512, 128), "critic_hidden": (1024, 512, 256),
         "commander_hidden": (1024, 512, 256), "local_latent_hidden": (128,),
         "actor_lr": 1e-4, "critic_lr": 1e-3, "gamma": 0.95, "tau": 0.01,
         "batch_size": 1000, "buffer_size": 900_000, "learning_starts": 10_000,
         "update_every": 1, "updates_per_round": 1, "n_envs": 1,
-        # Where the text is silent, the first author's MADDPG code (docs/design.md, "Presets"):
-        "grad_clip": 1.0, "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer",
-        "others_actions": "policy", "preact_l2": 1e-3,
-        # Where the text speaks, the text: Algorithm 1 loops over the agents with one batch and steps
-        # the commander after the loop; Sec. 4.2 initialises "all of the model parameters by random
-        # normal" (so not the authors' uniform output layer, out_init).
-        "agent_updates": "sequential", "agent_batch": "shared",
-        # Our extensions (docs/latent.md) off by name, so that a change of the `fle` defaults
-        # chosen by the latent study never reaches the paper as run.
-        "mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False, "out_init": None,
-        "ou_corr": 0.0, "latent_skip": 0.0,
         "steps": 1_000_000, "eval_every": 50_000, "log_every": 10_000, "checkpoint_every": 50_000,
     },
 }
+
+RECIPES: dict[str, dict[str, Any]] = {
+    # The paper's text: what it states is already the fields' own default.
+    "text": {},
+    # The paper as run: where the text is silent, the first author's MADDPG code (docs/design.md,
+    # "The authors' training details")...
+    "paper": {
+        "grad_clip": 1.0, "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer",
+        "others_actions": "policy", "preact_l2": 1e-3,
+        # ... and where the text speaks, the text: Algorithm 1 loops over the agents with one batch and
+        # steps the commander after the loop; Sec. 4.2 initialises "all of the model parameters by
+        # random normal" (so not the authors' uniform output layer, out_init).
+        "agent_updates": "sequential", "agent_batch": "shared",
+    },
+    # The library's extensions, our own measurement (docs/latent.md, "The `fle` defaults": the rule
+    # fixed before the latent study, applied to its five settings, picks the latent-usage term
+    # alone). The DDPG family does not read it (`MADDPG.unread`).
+    "fle": {"mi_coef": 1.0},
+}
+
+# Settings that never make two runs different runs: where a run goes and what it shows while it
+# runs, which recipe named its values (the values are compared themselves), and what a checkpoint
+# keeps rather than what is learned (so that a sweep can raise the limit beside complete runs).
+NOT_IDENTITY = ("out", "progress", "device", "recipe", "checkpoint_replay", "replay_max_mb")
+
+
+def identity(cfg_dict: dict[str, Any], unread: frozenset[str] = frozenset()) -> dict[str, Any]:
+    """What makes a run the run it is: its settings less ``NOT_IDENTITY`` and less ``unread``, the
+    fields its algorithm does not read (``fle.algos.unread``), which cannot change what it learns.
+    A resume (``steps`` may grow), a sweep's existing folders and a report's groups (``seed`` may
+    differ) all compare this."""
+    return {k: v for k, v in cfg_dict.items() if k not in NOT_IDENTITY and k not in unread}
 
 
 def load_yaml(path: str) -> dict[str, Any]:
@@ -211,16 +235,10 @@ def flatten_env(values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-# Settings that choose one thing together: a layer above an algorithm's defaults that sets one of
-# them sets the group, so a default for the other (latent_corr beside a user's latent_hold) yields.
-CHOSEN_TOGETHER = (("latent_corr", "latent_hold"),)
-
-
-def build_config(*layers: dict[str, Any], defaults_of: Callable[[str], dict[str, Any]] | None = None) -> Config:
-    """Merge layers (later wins): defaults < the algorithm's own defaults (``defaults_of(algo)``,
-    from the algorithm registry: ``fle.training.make_config`` passes it) < preset < YAML file <
-    flags < --set. The preset sits above an algorithm's defaults so that ``paper`` stays the paper
-    whatever an algorithm's defaults become."""
+def build_config(*layers: dict[str, Any]) -> Config:
+    """Merge layers (later wins) over the fields' defaults < the preset < the recipe; the recipe
+    is the one a layer names, else the preset's own (``fle.training.make_config`` then checks the
+    result against the registries)."""
     merged: dict[str, Any] = {}
     env_settings: dict[str, Any] = {}
     for layer in layers:
@@ -230,15 +248,12 @@ def build_config(*layers: dict[str, Any], defaults_of: Callable[[str], dict[str,
     preset = merged.get("preset", Config.preset)
     if preset not in PRESETS:
         raise ConfigError(f"preset: got {preset!r}, expected one of {', '.join(PRESETS)}")
-    values = {**PRESETS[preset], **merged, "env_settings": env_settings}
-    cfg = coerce_fields(Config, values)
-    base = defaults_of(cfg.algo) if defaults_of and cfg.algo_defaults else {}
-    for group in CHOSEN_TOGETHER:
-        if any(k in values for k in group):
-            base = {k: v for k, v in base.items() if k not in group}
-    if base:  # the layer under the preset, switched by the (coerced) algo_defaults field
-        cfg = coerce_fields(Config, {**base, **values})
-    return validate(cfg)
+    recipe = merged.get("recipe") or PRESETS[preset]["recipe"]  # empty: the preset's own
+    if not isinstance(recipe, str) or recipe not in RECIPES:
+        raise ConfigError(f"recipe: got {recipe!r}, expected one of {', '.join(RECIPES)} (or empty: the "
+                          f"preset's own)")
+    values = {**PRESETS[preset], **RECIPES[recipe], **merged, "recipe": recipe, "env_settings": env_settings}
+    return validate(coerce_fields(Config, values))
 
 
 def validate(cfg: Config) -> Config:

@@ -58,15 +58,15 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from fle.config import Config
+from fle.algos import unread
+from fle.config import Config, identity
 from fle.evalmodes import EVAL_MODES, PRIMARY_PREFIX, SECOND_MODES, mode_prefix
 from fle.fields import ArgParser, ConfigError
+from fle.runs import run_settings
 
-# Settings that may differ between the seeds of one group: everything else must match, or the
-# group mixes two experiments.
-# Config keys that may differ between the runs of one group: per seed, or how a run's unset
-# fields were filled (``algo_defaults``: the values it filled are compared themselves)
-NOT_COMPARED = ("seed", "out", "progress", "device", "algo_defaults")
+# The runs of one group are seeds of one run: the same identity (fle.config.identity) but the seed,
+# or the group mixes two experiments.
+PER_SEED = "seed"
 # What a setting is; the other settings of a sweep point make the arm.
 SETTING_KEYS = ("env", "agents", "env_preset")
 # Modes that are failures rather than an answer: the within-run split is measured between the
@@ -86,9 +86,9 @@ OTHER_MODES = {"second_mode": SECOND_MODES, "prior_mode": ("prior",)}
 PAPER_RESULTS = Path(__file__).with_name("paper_results.yaml")
 PAPER_ENV_PRESET = "paper"  # Table 1's settings are the envs' paper presets
 FLE = "fle"
-# The arms a spec runs with `fle`'s own defaults (the latent study's choice) beside the paper's
-# FLE: their sweep points set algo_defaults: true (configs/sweeps/table1.yaml).
-WITH_DEFAULTS = "algo_defaults=True"
+# The arms a spec runs with `fle`'s extensions (the latent study's choice) beside the paper's FLE:
+# their sweep points set recipe: fle (configs/sweeps/table1.yaml).
+WITH_DEFAULTS = "recipe=fle"
 DPI = 100
 PANEL_COLUMNS = 3
 LINE_STYLES = ("-", "--", ":", "-.")
@@ -456,8 +456,9 @@ class Group:
 
     def mixed_settings(self) -> list[str]:
         """Settings (other than the per-seed ones) on which the group's runs disagree."""
-        keys = {k for r in self.runs for k in r.config} - set(NOT_COMPARED)
-        return sorted(k for k in keys if len({json.dumps(r.config.get(k), sort_keys=True) for r in self.runs}) > 1)
+        settings = [identity(run_settings(r.config)[0], unread(r.algo)) for r in self.runs]
+        keys = {k for s in settings for k in s} - {PER_SEED}
+        return sorted(k for k in keys if len({json.dumps(s.get(k), sort_keys=True) for s in settings}) > 1)
 
 
 def arm_keys(runs: list[Run]) -> set[str]:

@@ -115,6 +115,9 @@ class RunFolder:
 # What ``fle train`` writes into a run's config.yaml beside its settings: the library releases
 # the run started on (``fle.versions.versions``), a record, not a setting.
 RECORD_KEY = "versions"
+# A setting of files written before recipes (``fle.config.RECIPES``): true gave fle's extensions to
+# the fields no layer set, false the fields' own; read as the recipe that does the same.
+LEGACY_KEY = "algo_defaults"
 
 
 def run_settings(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
@@ -126,10 +129,19 @@ def run_settings(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
     if not isinstance(record, dict):
         raise RunError(f"{RECORD_KEY}: expected a mapping of library: release (what a run records), "
                        f"got {type(record).__name__}")
-    # Written before algorithms had defaults of their own: no such layer filled it (a resume or a
-    # rerun must not record one it never had)
-    settings.setdefault("algo_defaults", False)
+    settings.setdefault("recipe", legacy_recipe(settings))  # a run records its recipe since there were any
+    settings.pop(LEGACY_KEY, None)
     return settings, {str(k): str(v) for k, v in record.items()}
+
+
+def legacy_recipe(settings: dict[str, Any]) -> str:
+    """The recipe of a file written before recipes: the one that fills the settings it lacks as
+    they were filled then (the paper preset held the authors' details; ``algo_defaults: true``
+    added fle's extensions; otherwise, and in runs made before either, the fields' own), so that
+    a resume or a rerun never gets a recipe the run did not have."""
+    if settings.get("preset") == "paper":
+        return "paper"
+    return "fle" if settings.get(LEGACY_KEY) in (True, "true") else "text"
 
 
 class MetricsWriter:

@@ -37,7 +37,7 @@ from fle.algos import algo_names
 from fle.config import flatten_env, load_yaml, to_dict
 from fle.fields import ArgParser, ConfigError, bounded, parse_sets
 from fle.runs import RunFolder, atomic_write_text
-from fle.training import comparable, make_config
+from fle.training import differences, make_config
 
 DEFAULT_SEEDS = 5
 POLL_S = 0.5
@@ -236,8 +236,7 @@ def existing_action(path: Path, cfg, where: str) -> str:
         saved = to_dict(make_config(run.read_config()))
     except ConfigError as exc:
         raise ConfigError(f"{where}: the existing run's config.yaml is not valid ({exc})") from None
-    wanted = to_dict(cfg)
-    diff = sorted(k for k in comparable(wanted) if saved.get(k) != wanted[k])
+    diff = differences(saved, cfg)
     if saved["steps"] > cfg.steps:
         diff.append("steps")
     if diff:

@@ -11,10 +11,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 import torch
 
-from fle.algos import ALGOS, defaults_of
+from fle.algos import ALGOS, unread
 from fle.algos.maddpg import EXPLORE_COLUMNS
 from fle.buffer import ReplayBuffer
-from fle.config import Config, build_config, to_dict
+from fle.config import Config, build_config, identity, to_dict
 from fle.diagnostics import PROBE_COPIES, PROBE_SEED_OFFSET, latent_diagnostics, probe_states
 from fle.envs.registry import get_env_spec, resolve_settings
 from fle.envs.spec import EnvError
@@ -23,7 +23,7 @@ from fle.envs.subproc import SubprocVec
 from fle.fields import ConfigError, did_you_mean
 from fle.system import tune_allocator
 from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, last_metrics_row, load_checkpoint,
-                      save_checkpoint, truncate_metrics)
+                      run_settings, save_checkpoint, truncate_metrics)
 
 
 class NumericalFault(RuntimeError):
@@ -32,10 +32,10 @@ class NumericalFault(RuntimeError):
 
 # -- making things ----------------------------------------------------------------------------
 def make_config(*layers: dict) -> Config:
-    """The config of a run: ``build_config``'s layers (defaults < the algorithm's defaults <
-    preset < file < flags < --set), then checked against the registries: the algorithm, and the
-    environment with its preset, agent count and settings."""
-    cfg = build_config(*layers, defaults_of=defaults_of)
+    """The config of a run: ``build_config``'s layers (defaults < preset < recipe < file < flags <
+    --set), then checked against the registries: the algorithm, and the environment with its
+    preset, agent count and settings."""
+    cfg = build_config(*layers)
     if cfg.algo not in ALGOS:
         raise ConfigError(f"algo: unknown '{cfg.algo}'{did_you_mean(cfg.algo, ALGOS)}, "
                           f"choose one of {', '.join(ALGOS)}")
@@ -454,14 +454,11 @@ def checkpoint(run, cfg, loop, obs, path) -> None:
 FIELD_DEFAULTS = to_dict(Config())
 
 
-def comparable(cfg_dict: dict) -> dict:
-    """The settings that must match for a checkpoint to belong to a config (``steps`` may grow:
-    a resumed run can be extended; ``algo_defaults`` only says how the fields no layer set were
-    filled, and the values it filled are compared themselves; ``checkpoint_replay`` and
-    ``replay_max_mb`` decide what a checkpoint keeps, not what is learned, so a sweep can raise
-    the limit for new runs beside complete ones)."""
-    return {k: v for k, v in cfg_dict.items()
-            if k not in ("progress", "out", "device", "steps", "algo_defaults", "checkpoint_replay", "replay_max_mb")}
+def differences(saved: dict, cfg: Config) -> list[str]:
+    """The settings in which a run's saved config is not ``cfg``'s run (``fle.config.identity``),
+    ``steps`` aside: a resumed run can be extended, and a sweep checks its budget itself."""
+    mine, theirs = identity(to_dict(cfg), unread(cfg.algo)), identity(saved, unread(cfg.algo))
+    return sorted(k for k in {*mine, *theirs} - {"steps"} if mine.get(k) != theirs.get(k))
 
 
 def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
@@ -470,10 +467,10 @@ def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
     run but no longer bitwise the uninterrupted one."""
     state = load_checkpoint(run.latest)
     # A setting added after the checkpoint was written ran at its default, which keeps the
-    # behaviour that came before it
-    saved = {**FIELD_DEFAULTS, **state["config"]}
-    if comparable(saved) != comparable(to_dict(cfg)):
-        diff = sorted(k for k in comparable(to_dict(cfg)) if saved.get(k) != to_dict(cfg).get(k))
+    # behaviour that came before it; one written before recipes is read as a run's config.yaml is
+    saved = {**FIELD_DEFAULTS, **run_settings(state["config"])[0]}
+    diff = differences(saved, cfg)
+    if diff:
         raise RunError(f"checkpoint '{run.latest}' was written with another config (differs in: {', '.join(diff)})")
     try:
         loop.learner.load_full_state(state["learner"])

@@ -57,7 +57,7 @@ def main() -> int:
     rows, t0 = [], time.time()
     for env, n, episodes, stat in SETTINGS:
         for label, scheme, algo, sets in SCHEMES:
-            cfg = make_config({"env": env, "agents": n, "algo": algo, "seed": 0, "algo_defaults": False}, sets)
+            cfg = make_config({"env": env, "agents": n, "algo": algo, "seed": 0, "recipe": "text"}, sets)
             summary = probe(cfg, scheme, episodes, seed=0)["summary"]
             rows.append({"env": env, "agents": n, "episodes": episodes, "stat": stat, "label": label,
                          "command": command(env, n, episodes, scheme, algo, sets), "summary": summary})
@@ -69,7 +69,7 @@ def main() -> int:
                                               indent=1) + "\n")
     lines = ["# The wall: what each exploration scheme finds before any training", "",
              "`python scripts/exploration_wall.py --out results/coordinated` (`fle probe`, seed 0, the paper env "
-             "preset; every FLE and MADDPG row an untrained learner at the `cpu` preset, `algo_defaults: false`). "
+             "preset; every FLE and MADDPG row an untrained learner at the `cpu` preset, `recipe: text`). "
              "Mean ± s.e. over the episodes; `found` is the task's own success statistic per episode (Waterworld: "
              "joint captures; Turnplate: share of episodes that turned the plate; Two Cars: share of pairs that "
              "passed); `std` and `corr` are what exploration adds to the action (docs/exploration.md). "

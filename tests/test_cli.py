@@ -123,12 +123,23 @@ def test_list_names_everything(capsys):
     text = capsys.readouterr().out
     for name in [*env_names(), *algo_names(), "cpu", "paper", "pettingzoo:"]:
         assert name in text
+    from fle.config import PRESETS, RECIPES
+
+    lines = text.splitlines()
+    presets, recipes = lines.index(next(ln for ln in lines if ln.startswith("presets"))), \
+        lines.index(next(ln for ln in lines if ln.startswith("recipes")))
+    # one line each: a preset with its own recipe, a recipe with what it sets
+    assert [ln.split()[0] for ln in lines[presets + 1:recipes]] == list(PRESETS)
+    assert [ln.split()[0] for ln in lines[recipes + 1:recipes + 1 + len(RECIPES)]] == list(RECIPES)
+    assert "its own recipe: fle" in lines[presets + 1] and "mi_coef=1.0" in lines[recipes + 3]
 
 
 BAD = [
     (["--env", "nope"], "unknown env 'nope'"),
     (["--algo", "dqn"], "algo: unknown 'dqn'"),
     (["--preset", "huge"], "preset: got 'huge'"),
+    (["--recipe", "authors"], "recipe: got 'authors', expected one of text, paper, fle"),
+    (["--set", "algo_defaults=false"], "unknown setting 'algo_defaults'"),
     (["--set", "learning_rate=1"], "unknown setting 'learning_rate'"),
     (["--set", "env.gravity=1"], "unknown setting 'env.gravity'"),
     (["--set", "batch_size=abc"], "batch_size: got 'abc', expected an integer"),
@@ -210,6 +221,7 @@ def test_train_help_states_the_config_defaults(capsys):
     text = " ".join(capsys.readouterr().out.split())  # argparse wraps lines anywhere
     for flag in ("env", "agents", "algo", "preset", "steps", "seed", "device"):
         assert f"(default {getattr(Config, flag)}" in text, flag
+    assert "--recipe RECIPE training recipe: text, paper or fle (default: the preset's own; cpu: fle, paper: paper)" in text
     assert "default multiwalker" not in text and "(default fle)" not in text
 
 

@@ -16,7 +16,7 @@ from fle.algos import ALGOS
 from fle.algos.fle import LatentNoise
 from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
-from fle.config import PRESETS, ConfigError, build_config
+from fle.config import PRESETS, RECIPES, ConfigError, build_config, to_dict
 from fle.figures import panel_limits
 from fle.losses import latent_usage_loss, preactivation_penalty
 from fle.nets import GroupedMLP, clip_grad_norm_per_group
@@ -31,110 +31,102 @@ def batch(rows=B, seed=1):
                  torch.randn(rows, N, generator=g), torch.randn(rows, N, OBS, generator=g), torch.zeros(rows))
 
 
-# -- config -------------------------------------------------------------------------------------
-def test_defaults_keep_todays_behaviour_and_paper_preset_takes_the_authors_details():
-    cfg = build_config({})
-    assert (cfg.others_actions, cfg.agent_updates, cfg.preact_l2, cfg.out_init, cfg.grad_clip_scope,
-            cfg.reward_norm_mode, cfg.mi_coef, cfg.latent_corr, cfg.latent_hold, cfg.share_local_latent) == \
+# -- config: presets, recipes and a run's identity -----------------------------------------------
+def test_recipes_text_paper_and_fle_and_each_presets_own_recipe():
+    text = build_config({"recipe": "text"})  # the paper's text: the fields' own defaults
+    assert (text.others_actions, text.agent_updates, text.preact_l2, text.out_init, text.grad_clip_scope,
+            text.reward_norm_mode, text.mi_coef, text.latent_corr, text.latent_hold, text.share_local_latent) == \
         ("batch", "joint", 0.0, None, "global", "running_std", 0.0, 0.0, 1, False)
+    # the cpu preset's own recipe is fle's: the latent-usage term, and nothing else over the text
+    cpu = build_config({})
+    assert cpu.recipe == "fle" and to_dict(cpu) == {**to_dict(text), "recipe": "fle", "mi_coef": 1.0}
     paper = build_config({"preset": "paper"})
+    assert paper.recipe == "paper"
     assert (paper.others_actions, paper.preact_l2, paper.grad_clip, paper.grad_clip_scope,
             paper.reward_norm_mode) == ("policy", 1e-3, 1.0, "per_agent", "buffer")
     # where the text speaks it wins: Algorithm 1's loop over agents with one batch, "random normal"
     assert (paper.agent_updates, paper.agent_batch, paper.out_init, paper.init) == \
         ("sequential", "shared", None, "normal")
+    # the paper as run has none of fle's extensions, whatever that recipe becomes
     assert (paper.mi_coef, paper.latent_corr, paper.latent_hold, paper.share_local_latent) == (0.0, 0.0, 1, False)
-    # named in the preset itself, not inherited from defaults that the latent study may change
-    assert {k: PRESETS["paper"][k] for k in ("mi_coef", "latent_corr", "latent_hold", "share_local_latent")} == \
-        {"mi_coef": 0.0, "latent_corr": 0.0, "latent_hold": 1, "share_local_latent": False}
+    assert not set(RECIPES["paper"]) & set(RECIPES["fle"])
 
 
-def test_an_algorithms_defaults_sit_between_the_fields_and_the_preset(monkeypatch):
-    """The layer that the latent study's choice of `fle` defaults goes into: it reaches `fle`
-    only, never MADDPG (whose others_actions is the same field), and never the paper preset."""
-    from dataclasses import replace
+def test_presets_and_recipes_set_disjoint_fields():
+    """Two independent groups: a preset says how big, a recipe how to train, so that any recipe
+    combines with any preset and means the same at every size."""
+    sized = {k for layer in PRESETS.values() for k in layer}
+    trained = {k for layer in RECIPES.values() for k in layer}
+    assert not sized & trained, sized & trained
+    assert all(layer["recipe"] in RECIPES for layer in PRESETS.values())  # each names its own recipe
 
+
+def test_a_named_recipe_at_any_preset_under_the_file_flags_and_set():
+    """``--preset cpu --recipe paper``: the paper's recipe at the CPU sizes (issue 27 part 3)."""
     from fle.training import make_config
 
-    chosen = {"others_actions": "policy", "mi_coef": 1.0, "latent_corr": 0.9}
-    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults=chosen))
-    fle = make_config({"algo": "fle"})
-    assert (fle.others_actions, fle.mi_coef, fle.latent_corr) == ("policy", 1.0, 0.9)
-    assert make_config({"algo": "maddpg"}).others_actions == "batch"
-    # the paper preset names them all, so it is the paper whatever the defaults become
+    small = make_config({"algo": "fle", "preset": "cpu", "recipe": "paper"})
     paper = make_config({"algo": "fle", "preset": "paper"})
-    assert (paper.others_actions, paper.mi_coef, paper.latent_corr) == ("policy", 0.0, 0.0)
-    # a file, a flag or --set still wins
+    assert {k: getattr(small, k) for k in RECIPES["paper"]} == {k: getattr(paper, k) for k in RECIPES["paper"]}
+    assert (small.actor_hidden, small.batch_size, small.n_envs, small.mi_coef) == ((64, 64), 256, 8, 0.0)
+    # an empty recipe (as --set recipe= gives it) is the preset's own, and the run records its name
+    assert make_config({"preset": "paper", "recipe": ""}).recipe == "paper"
+    # a file, a flag or --set wins over the recipe
     assert make_config({"algo": "fle"}, {"mi_coef": 0.25}).mi_coef == 0.25
-    # algo_defaults=false (as --set gives it, a string): the fields' own, FLE as the paper states it
-    plain = make_config({"algo": "fle", "algo_defaults": "false"})
-    assert (plain.others_actions, plain.mi_coef, plain.latent_corr, plain.algo_defaults) == ("batch", 0.0, 0.0, False)
-    # the defaults are coerced and checked like any layer
-    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults={"mi_coef": -1.0}))
-    with pytest.raises(ConfigError, match="mi_coef"):
-        make_config({"algo": "fle"})
+    assert make_config({"recipe": "paper"}, {"preact_l2": "0"}).preact_l2 == 0.0
+    with pytest.raises(ConfigError, match="recipe: got 'papr', expected one of text, paper, fle"):
+        make_config({"recipe": "papr"})
 
 
-def test_fle_without_a_shared_latent_takes_fles_defaults():
-    """Table 1's FLE-against-FLE-without-a-shared-latent test compares like with like."""
-    assert ALGOS["fle_indep"].defaults == ALGOS["fle"].defaults
-    assert ALGOS["maddpg"].defaults == {} and ALGOS["ps_ddpg"].defaults == {}
+def test_a_runs_identity_leaves_out_what_its_algorithm_does_not_read():
+    """One definition of the same run (resume, a sweep's folders, a report's groups): MADDPG at
+    the cpu preset's recipe (mi_coef 1, which it never reads) is MADDPG at the paper's text; for
+    FLE the same difference is another run. The recipe's name is no part of it, its values are."""
+    from fle.algos import unread
+    from fle.config import identity
+    from fle.training import make_config
+
+    def same(a, b):
+        return identity(to_dict(a), unread(a.algo)) == identity(to_dict(b), unread(b.algo))
+
+    for algo in ("maddpg", "ps_ddpg", "iddpg"):
+        assert same(make_config({"algo": algo}), make_config({"algo": algo, "recipe": "text"}))
+        assert not same(make_config({"algo": algo}), make_config({"algo": algo, "ou_sigma": 0.3}))
+    assert not same(make_config({"algo": "fle"}), make_config({"algo": "fle", "recipe": "text"}))
+    assert same(make_config({"algo": "fle"}), make_config({"algo": "fle", "recipe": "text", "mi_coef": 1.0}))
+    assert same(make_config({"algo": "fle"}), make_config({"algo": "fle", "ou_sigma": 0.3}))  # no OU noise
+    assert same(make_config({"algo": "fle"}), make_config({"algo": "fle", "out": "x", "device": "cpu"}))
 
 
-def test_an_algorithms_defaults_must_name_config_fields():
+def test_an_algorithm_may_only_leave_out_config_fields():
     from dataclasses import replace
 
     from fle.algos import register_algo
 
-    with pytest.raises(ValueError, match="name no config field: mi_coeff"):
-        register_algo(replace(ALGOS["fle"], name="fle_typo", defaults={"mi_coeff": 1.0}))
-    with pytest.raises(ValueError, match="may not set preset"):  # a label without its values
-        register_algo(replace(ALGOS["fle"], name="fle_meta", defaults={"preset": "paper"}))
-    assert "fle_typo" not in ALGOS and "fle_meta" not in ALGOS
+    class Typo(ALGOS["fle"].cls):
+        unread = frozenset({"mi_coeff"})
+
+    with pytest.raises(ValueError, match="unread names no config field: mi_coeff"):
+        register_algo(replace(ALGOS["fle"], name="fle_typo", cls=Typo))
+    assert "fle_typo" not in ALGOS
 
 
-STUDIED = {"others_actions": "policy", "preact_l2": 1e-3, "out_init": 3e-3, "grad_clip": 1.0,
-           "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer", "agent_updates": "sequential",
-           "agent_batch": "own", "mi_coef": 1.0, "latent_corr": 0.9, "share_local_latent": True}
-
-
-def test_the_paper_preset_is_the_paper_whatever_fles_defaults_become(monkeypatch):
-    from dataclasses import replace
-
-    from fle.config import to_dict
-    from fle.training import make_config
-
-    paper = {"algo": "fle", "preset": "paper"}
-    literal = to_dict(make_config(paper, {"algo_defaults": False}))
-    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults=STUDIED))
-    assert make_config({"algo": "fle"}).out_init == 3e-3  # the candidate reaches a bare fle ...
-    chosen = to_dict(make_config(paper))
-    assert {k: v for k, v in chosen.items() if k != "algo_defaults"} == \
-        {k: v for k, v in literal.items() if k != "algo_defaults"}  # ... and not the paper
-
-
-def test_a_default_yields_to_a_setting_chosen_with_it(monkeypatch):
-    """latent_corr and latent_hold choose one latent process together: a user's latent_hold
-    takes the pair, so a default latent_corr does not clash with it."""
-    from dataclasses import replace
-
-    from fle.training import make_config
-
-    monkeypatch.setitem(ALGOS, "fle", replace(ALGOS["fle"], defaults={"latent_corr": 0.9, "mi_coef": 1.0}))
-    held = make_config({"algo": "fle", "latent_hold": 0})
-    assert (held.latent_hold, held.latent_corr, held.mi_coef) == (0, 0.0, 1.0)
-    assert make_config({"algo": "fle"}).latent_corr == 0.9
-
-
-def test_a_run_written_before_algorithm_defaults_reads_as_without_them(tmp_path):
+@pytest.mark.parametrize("legacy,recipe", [
+    ({}, "text"),  # before algorithms had defaults of their own: the fields' own filled the rest
+    ({"algo_defaults": False}, "text"), ({"algo_defaults": True}, "fle"),
+    ({"algo_defaults": False, "preset": "paper"}, "paper"),
+])
+def test_a_run_written_before_recipes_reads_with_the_recipe_that_filled_it(tmp_path, legacy, recipe):
     import yaml
 
     from fle.runs import RunFolder
 
     run = RunFolder(tmp_path / "old")
     run.path.mkdir()
-    run.config.write_text(yaml.safe_dump({"env": "two_cars", "agents": 2, "algo": "fle"}))
-    assert run.read_config()["algo_defaults"] is False  # a resume records the layer it never had as off
+    run.config.write_text(yaml.safe_dump({"env": "two_cars", "agents": 2, "algo": "fle", **legacy,
+                                          "versions": {"torch": "2.4.0"}}))
+    settings = run.read_config()
+    assert settings["recipe"] == recipe and "algo_defaults" not in settings and "versions" not in settings
 
 
 @pytest.mark.parametrize("over,message", [

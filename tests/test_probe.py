@@ -10,7 +10,7 @@ import torch
 import fle.probe as probe_mod
 from fle.algos.maddpg import ExploreStats, OUNoise
 from fle.cli import main
-from fle.config import PRESETS, build_config
+from fle.config import build_config
 from fle.envs.base import StepResult, VecEnv
 from fle.training import make_config
 
@@ -178,7 +178,7 @@ def test_shared_ou_state_round_trips():
 
 
 def test_ou_corr_is_a_setting_off_in_the_paper_preset_and_reaches_the_learners_noise():
-    assert build_config({}).ou_corr == 0.0 and PRESETS["paper"]["ou_corr"] == 0.0
+    assert build_config({}).ou_corr == 0.0 and build_config({"preset": "paper"}).ou_corr == 0.0
     for algo in ("maddpg", "ps_ddpg"):
         learner = make(algo, ou_corr=0.5)
         learner.start_exploring(2, np.random.default_rng(0))
@@ -192,7 +192,7 @@ def test_latent_skip_starts_every_agent_on_one_map_of_the_stated_norm():
     assert torch.equal(w, w[:1].expand_as(w))
     assert torch.allclose(w[0].norm(dim=0), torch.full((ACT,), 0.5))
     assert not learner.actor.decoder.skip.biases[0].any()
-    assert make("fle").actor.decoder.skip is None and PRESETS["paper"]["latent_skip"] == 0.0
+    assert make("fle").actor.decoder.skip is None and build_config({"preset": "paper"}).latent_skip == 0.0
 
 
 def test_latent_skip_adds_its_map_of_z_g_before_the_tanh_in_both_passes():

@@ -305,6 +305,7 @@ def test_every_committed_run_config_resolves_to_what_the_run_recorded(tmp_path):
 
     from fle.cli import build_parser, config_from_args
     from fle.config import to_dict
+    from fle.training import FIELD_DEFAULTS
 
     assert len(COMMITTED_CONFIGS) > 700  # every study's runs, not a folder that moved
     for path in COMMITTED_CONFIGS:
@@ -313,8 +314,10 @@ def test_every_committed_run_config_resolves_to_what_the_run_recorded(tmp_path):
         cfg, recorded = config_from_args(args)
         record = yaml.safe_load(path.read_text())
         assert recorded == record.pop("versions"), path
-        # runs made before algorithms had defaults of their own recorded no algo_defaults: none filled them
-        record.setdefault("algo_defaults", False)
+        # runs made before recipes: the recipe that filled what they did not record, as it was then;
+        # a field added after a run resolves to its default, which keeps the behaviour before it
+        legacy = record.pop("algo_defaults", False)
+        record = {**FIELD_DEFAULTS, **record, "recipe": record.get("recipe", "fle" if legacy else "text")}
         resolved = to_dict(cfg)
         assert (cfg.steps, cfg.out, cfg.progress) == (1, str(tmp_path / "rerun"), False)
         assert ({k: v for k, v in resolved.items() if k not in RERUN_FLAGS}

@@ -40,7 +40,7 @@ def script(name: str):
 # -- the sweep specs ----------------------------------------------------------------------------
 def expand(name: str, tmp_path, only: str | None = None):
     """Every run of a spec (or of its part ``--only``), with its resolved config (as the sweep
-    resolves it: algorithms' defaults included)."""
+    resolves it: presets and recipes included)."""
     args = Namespace(config=str(SPECS / name), set=[], seeds=None, seed_list=None, algos=None,
                      out=str(tmp_path / name), only=only)
     _, runs, layers = plan(args)
@@ -61,16 +61,17 @@ def stated_runs(name: str) -> int:
     ("table1_paper.yaml", TABLE1_SETTINGS, 5, "paper", False),
 ])
 def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settings, seeds, preset, with_defaults):
-    """The four algorithms as the paper states them in every setting and, in the CPU specs, FLE
-    and FLE without a shared latent once more with `fle`'s own defaults (the paper preset names
-    every field, so there the two would be the same runs)."""
+    """The four algorithms as the paper states them (CPU specs) or as it ran them (paper specs) in
+    every setting and, in the CPU specs, FLE and FLE without a shared latent once more with
+    `fle`'s extensions (the `fle` recipe)."""
     runs = expand(name, tmp_path)
     arms = len(ALGOS) + 2 * with_defaults
     assert stated_runs(name) == len(runs) == len(settings) * arms * seeds
     assert {(c.env, c.agents) for _, c in runs} == settings
-    assert {(c.env, c.agents, c.algo, c.seed, c.algo_defaults) for _, c in runs} == {
-        (e, n, a, s, False) for e, n in settings for a in ALGOS for s in range(seeds)} | {
-        (e, n, a, s, True) for e, n in settings for a in ("fle", "fle_indep") for s in range(seeds) if with_defaults}
+    paper = "text" if preset == "cpu" else "paper"
+    assert {(c.env, c.agents, c.algo, c.seed, c.recipe) for _, c in runs} == {
+        (e, n, a, s, paper) for e, n in settings for a in ALGOS for s in range(seeds)} | {
+        (e, n, a, s, "fle") for e, n in settings for a in ("fle", "fle_indep") for s in range(seeds) if with_defaults}
     assert {c.preset for _, c in runs} == {preset}
     assert {c.env_preset for _, c in runs} == {"paper"}  # the envs as the paper set them
 
@@ -102,11 +103,11 @@ def test_table1_at_the_pilot_budget_runs_each_setting_at_its_committed_onset(tmp
     with open(ROOT / "results" / "pilot" / "long" / "waterworld_2m" / "onset.csv", newline="") as f:
         first = next(r for r in csv.DictReader(f) if r["above_first"] == "True")
     assert {(c.env, c.agents, c.steps) for _, c in runs} == {(first["env"], int(first["agents"]), int(float(first["env_steps"])))}
-    assert {(c.algo, c.seed, c.algo_defaults) for _, c in runs} == {
-        (a, s, False) for a in ALGOS for s in range(5)} | {(a, s, True) for a in ("fle", "fle_indep") for s in range(5)}
+    assert {(c.algo, c.seed, c.recipe) for _, c in runs} == {
+        (a, s, "text") for a in ALGOS for s in range(5)} | {(a, s, "fle") for a in ("fle", "fle_indep") for s in range(5)}
     pilot = {(c.preset, c.env_preset, c.eval_every, c.eval_episodes) for _, c in expand("pilot_long.yaml", tmp_path / "p")}
     assert {(c.preset, c.env_preset, c.eval_every, c.eval_episodes) for _, c in runs} == pilot == {("cpu", "paper", 25_000, 10)}
-    assert all(c.mi_coef == (1.0 if c.algo_defaults else 0.0) for _, c in runs if c.algo.startswith("fle"))
+    assert all(c.mi_coef == (1.0 if c.recipe == "fle" else 0.0) for _, c in runs if c.algo.startswith("fle"))
 
 
 def test_latent_study_expands_to_450_runs_and_runs_in_parts_by_setting(tmp_path):
@@ -189,14 +190,12 @@ EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_pape
 
 
 @pytest.mark.parametrize("spec", EVERY_SPEC, ids=lambda p: p.name)
-def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp_path, monkeypatch):
-    """The latent study will give `fle` (and `fle_indep`) defaults of their own; every committed
-    spec must resolve to the same runs with any such defaults, or the committed results would
-    change meaning. The candidate below turns on every setting the study varies."""
-    from dataclasses import replace
-
-    from fle.algos import ALGOS as REGISTRY
-    from fle.config import to_dict
+def test_committed_specs_keep_their_runs_whatever_the_fle_recipe_becomes(spec, tmp_path, monkeypatch):
+    """A later study may change what `fle`'s extensions are (the `fle` recipe, the `cpu` preset's
+    own); every committed spec must resolve to the same runs whatever it becomes, but for the arms
+    that ask for it, or the committed results would change meaning. The candidate below turns on
+    every setting the latent study varies."""
+    from fle.config import RECIPES, to_dict
 
     def resolved():
         args = Namespace(config=str(spec), set=[], seeds=None, seed_list=None, algos=None,
@@ -209,13 +208,12 @@ def test_committed_specs_keep_their_runs_whatever_fles_defaults_become(spec, tmp
     candidate = {"others_actions": "policy", "preact_l2": 1e-3, "out_init": 3e-3, "grad_clip": 1.0,
                  "grad_clip_scope": "per_agent", "reward_norm_mode": "buffer", "agent_updates": "sequential",
                  "mi_coef": 1.0, "latent_corr": 0.9, "share_local_latent": True}
-    for algo in ("fle", "fle_indep"):
-        monkeypatch.setitem(REGISTRY, algo, replace(REGISTRY[algo], defaults=candidate))
-    assert make_config({"algo": "fle"}).mi_coef == 1.0  # the candidate does reach a bare `fle`
+    monkeypatch.setitem(RECIPES, "fle", candidate)
+    assert make_config({"algo": "fle"}).latent_corr == 0.9  # the candidate does reach a bare `fle`
     after = resolved()
     changed = sorted(k for k in before if before[k] != after[k])
-    # only the arms that ask for the defaults (algo_defaults: true, in their point's folder name) take them
-    assert changed == sorted(k for k in before if before[k]["algo_defaults"]), changed[:3]
+    # only the arms that ask for the recipe (recipe: fle, in their point's folder name) take it
+    assert changed == sorted(k for k in before if before[k]["recipe"] == "fle"), changed[:3]
     assert all(after[k]["mi_coef"] == 1.0 for k in changed)
 
 
@@ -519,10 +517,10 @@ def test_paper_table_sets_ours_beside_table1(sweep, tmp_path):
 
 
 def test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran(sweep, tmp_path):
-    """A point with algo_defaults=True (Table 1's FLE arms with `fle`'s own defaults) gets its own
+    """A point with recipe=fle (Table 1's FLE arms with `fle`'s extensions) gets its own
     row under ours: FLE and FLE w/o sharing from those arms, tested against MADDPG's and PS-DDPG's
     own arms and against FLE w/o sharing with the same defaults; a setting without it gets none."""
-    ww2 = "env=waterworld,agents=2,algo_defaults=True"
+    ww2 = "env=waterworld,agents=2,recipe=fle"
     for seed, final in enumerate([7.0, 8.0, 9.0]):
         write_run(sweep, ww2, "fle", seed, final, "waterworld", 2, z_spread=0.3)
     for seed, final in enumerate([2.0, 4.0]):
@@ -543,9 +541,9 @@ def test_paper_table_adds_the_arms_with_fles_defaults_where_they_ran(sweep, tmp_
     assert text.count("ours, fle defaults") == 2  # the heading's mention and Waterworld N = 2's row
     with open(out / "table1.csv", newline="") as fh:
         vs = {(r["env"], r["agents"], r["algo"]): r for r in csv.DictReader(fh)}
-    t = vs["waterworld", "2", f"fle,algo_defaults=True vs fle_indep,algo_defaults=True"]
+    t = vs["waterworld", "2", "fle,recipe=fle vs fle_indep,recipe=fle"]
     assert float(t["t"]) == pytest.approx(5 / math.sqrt(4 / 3)) and float(t["dof"]) == pytest.approx((4 / 3) ** 2 / (1 / 18 + 1))
-    assert float(vs["waterworld", "2", "fle_indep,algo_defaults=True"]["ours mean"]) == 3.0
+    assert float(vs["waterworld", "2", "fle_indep,recipe=fle"]["ours mean"]) == 3.0
 
 
 def test_paper_results_transcribe_table1():

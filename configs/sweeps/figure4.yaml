@@ -28,9 +28,9 @@
 #                 (results/figure4 copies them), 3,137 s of run time together, 26 min on 2 workers
 #   machine       the runs: a 2-core x86_64 VM (AMD EPYC), one torch thread per run
 
-# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); the arms with those defaults set algo_defaults: [true].
-algo_defaults: false
+# FLE as the paper's text states it, without `fle`'s extensions (the `cpu` preset's own recipe,
+# chosen by the latent study: docs/latent.md); the arms with them set recipe: [fle].
+recipe: text
 steps: 30000
 eval_every: 5000
 eval_episodes: 10
@@ -40,6 +40,6 @@ checkpoint_every: 10000
 sweep:
   - {env: [waterworld], agents: [5], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [multiwalker], agents: [2], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
-  # FLE and FLE without a shared latent with `fle`'s own defaults, beside the paper's FLE above
-  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  # FLE and FLE without a shared latent with `fle`'s extensions, beside the paper's FLE above
+  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}

@@ -31,7 +31,7 @@
 #                 Multi-Walker N = 2 runs took 275-819 s, 1.2-3.6x as long per step, so budget up to
 #                 that much more for Multi-Walker
 #   machine       a 2-core x86_64 VM, one torch thread per run
-algo_defaults: false
+recipe: text
 eval_every: 25000
 eval_episodes: 10
 log_every: 5000

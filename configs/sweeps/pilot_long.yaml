@@ -16,7 +16,7 @@
 #   wall time     measured: 1,799 s on 2 workers, 483-919 s per Waterworld run, 275-819 s per
 #                 Multi-Walker run (docs/experiments.md); estimated ~10 min each beforehand
 #   machine       a 2-core x86_64 VM, one torch thread per run
-algo_defaults: false
+recipe: text
 eval_every: 25000
 eval_episodes: 10
 log_every: 5000

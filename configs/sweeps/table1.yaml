@@ -35,12 +35,12 @@
 # machine shared like that, expect up to twice as long. The settings run from the cheapest to
 # the dearest, so an interrupted sweep (the same command continues it) has whole settings done.
 
-# FLE as the paper's text states it, whatever `fle`'s own defaults become (the latent study
-# chooses them: docs/latent.md); the arms with those defaults set algo_defaults: [true] (the last
-# six grid lines; Figure 4's two settings first). Those defaults are the latent-usage term alone
+# FLE as the paper's text states it, without `fle`'s extensions (the `cpu` preset's own recipe,
+# chosen by the latent study: docs/latent.md); the arms with them set recipe: [fle] (the last
+# six grid lines; Figure 4's two settings first). That recipe is the latent-usage term alone
 # (mi_coef = 1: results/latent/defaults.md); agents are updated jointly, as in FLE as the paper
 # states it.
-algo_defaults: false
+recipe: text
 steps: 30000
 eval_every: 5000
 eval_episodes: 10
@@ -54,10 +54,10 @@ sweep:
   - {env: [multiwalker], agents: [4], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [waterworld], agents: [5], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
   - {env: [waterworld], agents: [10], algo: [fle, fle_indep, maddpg, ps_ddpg], seed: [0, 1, 2, 3, 4]}
-  # FLE and FLE without a shared latent with `fle`'s own defaults, beside the paper's FLE above
-  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [waterworld], agents: [2], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [multiwalker], agents: [3], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [multiwalker], agents: [4], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
-  - {env: [waterworld], agents: [10], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  # FLE and FLE without a shared latent with `fle`'s extensions, beside the paper's FLE above
+  - {env: [waterworld], agents: [5], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [2], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [waterworld], agents: [2], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [3], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [multiwalker], agents: [4], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}
+  - {env: [waterworld], agents: [10], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}

@@ -27,7 +27,7 @@
 #                 measured: 7,567 s (2 h 6 min) in the two parts, runs of 289-623 s (PS-DDPG the
 #                 cheapest, FLE with the defaults the dearest; results/table1_onset/)
 #   machine       a 2-core x86_64 VM, one torch thread per run
-algo_defaults: false
+recipe: text
 eval_every: 25000
 eval_episodes: 10
 log_every: 5000
@@ -35,5 +35,5 @@ checkpoint_every: 100000
 
 sweep:
   - {env: [waterworld], agents: [2], steps: [775000], algo: [maddpg, fle, ps_ddpg, fle_indep], seed: [0, 1, 2, 3, 4]}
-  # FLE and FLE without a shared latent with `fle`'s own defaults, beside the paper's FLE above
-  - {env: [waterworld], agents: [2], steps: [775000], algo: [fle, fle_indep], algo_defaults: [true], seed: [0, 1, 2, 3, 4]}
+  # FLE and FLE without a shared latent with `fle`'s extensions, beside the paper's FLE above
+  - {env: [waterworld], agents: [2], steps: [775000], algo: [fle, fle_indep], recipe: [fle], seed: [0, 1, 2, 3, 4]}

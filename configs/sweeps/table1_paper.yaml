@@ -39,9 +39,9 @@
 # --workers K, K the runs that fit on the GPU at once.
 
 preset: paper
-# The paper preset names every setting the latent study varies, so `fle`'s own defaults never
-# reach these runs; said again here so that the spec reads alone.
-algo_defaults: false
+# The paper as run (the `paper` preset's own recipe: the first author's code where the text is
+# silent, none of `fle`'s extensions); said again here so that the spec reads alone.
+recipe: paper
 eval_episodes: 10
 
 sweep:

@@ -161,6 +161,7 @@ class FLEActor(nn.Module):
 class FLE(MADDPG):
     shared_latent = True  # one eps per step for all agents; False is "FLE w/o sharing latent"
     has_latent = True
+    unread = frozenset({"ou_theta", "ou_sigma", "ou_corr"})  # no action noise: it explores through z_g
     # sampled z_g (the configured primary, eval_latent), z_g = mu, and z_g from the prior N(0, I)
     eval_modes = (EVAL_MODES["sample"], EVAL_MODES["mean"], EVAL_MODES["prior"])
 

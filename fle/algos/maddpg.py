@@ -158,6 +158,11 @@ class MADDPG(nn.Module):
     share_actor = False   # one actor for all agents (PS-DDPG), and one local critic if local_critic
     local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG, independent DDPG)
     has_latent = False    # FLE: a commander and its latent z_g (diagnosed at every evaluation)
+    # Config fields this learner never reads, FLE's latent and commander: they do not tell two of
+    # its runs apart (fle.config.identity), so a recipe may set them for every algorithm
+    unread = frozenset({"commander_hidden", "commander_lr", "latent_dim", "local_latent_dim",
+                        "local_latent_hidden", "beta", "mi_coef", "latent_corr", "latent_hold",
+                        "share_local_latent", "latent_skip", "eval_latent"})
     # How it is evaluated (fle.evalmodes), the primary mode first: the actor alone, and with the
     # OU noise it trains with, so that it is compared with FLE's exploring evaluation too
     eval_modes: tuple[EvalMode, ...] = (EVAL_MODES["plain"], EVAL_MODES["noisy"])

@@ -317,7 +317,7 @@ def paper_config(env_name: str, algo: str):
     joint (one shared actor; the specs say why)."""
     from fle.training import make_config
 
-    return make_config({"env": env_name, "agents": 2, "algo": algo, "preset": "paper", "algo_defaults": False,
+    return make_config({"env": env_name, "agents": 2, "algo": algo, "preset": "paper", "recipe": "paper",
                         "steps": PAPER_BUDGET_STEPS[env_name],
                         **({"agent_updates": "joint"} if algo == "ps_ddpg" else {})})
 

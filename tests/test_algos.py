@@ -14,8 +14,9 @@ N, OBS, ACT, B = 3, 5, 2, 8
 
 
 def make(algo, **over):
-    cfg = build_config({"env": "multiwalker", "agents": N, "algo": algo, "actor_hidden": [8], "critic_hidden": [8],
-                        "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 3,
+    # recipe text: the fields' own defaults, which the tests' expectations are written against
+    cfg = build_config({"recipe": "text", "env": "multiwalker", "agents": N, "algo": algo, "actor_hidden": [8],
+                        "critic_hidden": [8], "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 3,
                         "local_latent_dim": 3, "batch_size": B, **over})
     torch.manual_seed(0)
     return ALGOS[algo].cls(cfg, N, OBS, ACT, torch.device("cpu"))

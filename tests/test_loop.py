@@ -46,7 +46,7 @@ class ScriptedEnv(VecEnv):
 
 
 def make_loop(monkeypatch, algo, **over):
-    settings = {"env": "turnplate", "agents": N, "algo": algo, "n_envs": E, "actor_hidden": [8],
+    settings = {"recipe": "text", "env": "turnplate", "agents": N, "algo": algo, "n_envs": E, "actor_hidden": [8],
                 "critic_hidden": [8], "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 3,
                 "local_latent_dim": 3, "batch_size": 8, "buffer_size": 10_000, "learning_starts": 10**9,
                 "seed": 3, **over}

@@ -20,8 +20,8 @@ ALGO_NAMES = list(ALGOS)
 
 
 def make(algo, **over):
-    settings = {"env": "multiwalker", "agents": N, "algo": algo, "actor_hidden": [8], "critic_hidden": [8],
-                "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": LATENT,
+    settings = {"recipe": "text", "env": "multiwalker", "agents": N, "algo": algo, "actor_hidden": [8],
+                "critic_hidden": [8], "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": LATENT,
                 "local_latent_dim": 3, "batch_size": B, "gamma": GAMMA, "tau": TAU, "beta": BETA,
                 "actor_lr": 3e-3, "critic_lr": 5e-3, "commander_lr": 1e-2, "grad_clip": None,
                 "reward_norm": False, **over}

@@ -16,6 +16,8 @@ from typing import Any
 import torch
 import yaml
 
+from fle.config import LEGACY_KEY
+
 
 class RunError(ValueError):
     """A run folder that cannot be used as asked (one line for the user)."""
@@ -126,10 +128,19 @@ def run_settings(data: dict[str, Any]) -> tuple[dict[str, Any], dict[str, str]]:
     if not isinstance(record, dict):
         raise RunError(f"{RECORD_KEY}: expected a mapping of library: release (what a run records), "
                        f"got {type(record).__name__}")
-    # Written before algorithms had defaults of their own: no such layer filled it (a resume or a
-    # rerun must not record one it never had)
-    settings.setdefault("algo_defaults", False)
+    settings.setdefault("recipe", legacy_recipe(settings))  # a run records its recipe since there were any
+    settings.pop(LEGACY_KEY, None)
     return settings, {str(k): str(v) for k, v in record.items()}
+
+
+def legacy_recipe(settings: dict[str, Any]) -> str:
+    """The recipe of a file written before recipes: the one that fills the settings it lacks as
+    they were filled then (the paper preset held the authors' details; ``algo_defaults: true``
+    added fle's extensions; otherwise, and in runs made before either, the fields' own), so that
+    a resume or a rerun never gets a recipe the run did not have."""
+    if settings.get("preset") == "paper":
+        return "paper"
+    return "fle" if settings.get(LEGACY_KEY) in (True, "true") else "text"
 
 
 class MetricsWriter:

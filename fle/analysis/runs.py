@@ -15,13 +15,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from fle.config import Config
+from fle.algos import unread
+from fle.config import Config, identity
 from fle.evalmodes import PRIMARY_PREFIX, SECOND_MODES, mode_prefix
 from fle.fields import ConfigError
 
-# Config keys that may differ between the runs of one group: per seed, or how a run's unset
-# fields were filled (``algo_defaults``: the values it filled are compared themselves)
-NOT_COMPARED = ("seed", "out", "progress", "device", "algo_defaults")
+# The runs of one group are seeds of one run: the same identity (fle.config.identity) but the seed,
+# or the group mixes two experiments.
+PER_SEED = "seed"
 # What a setting is; the other settings of a sweep point make the arm.
 SETTING_KEYS = ("env", "agents", "env_preset")
 MODE_PREFIX = "eval/mode_"
@@ -246,8 +247,9 @@ class Group:
 
     def mixed_settings(self) -> list[str]:
         """Settings (other than the per-seed ones) on which the group's runs disagree."""
-        keys = {k for r in self.runs for k in r.config} - set(NOT_COMPARED)
-        return sorted(k for k in keys if len({json.dumps(r.config.get(k), sort_keys=True) for r in self.runs}) > 1)
+        settings = [identity(r.config, unread(r.algo)) for r in self.runs]
+        keys = {k for s in settings for k in s} - {PER_SEED}
+        return sorted(k for k in keys if len({json.dumps(s.get(k), sort_keys=True) for s in settings}) > 1)
 
 
 def arm_keys(runs: list[Run]) -> set[str]:

@@ -25,9 +25,9 @@ DEFAULT_STATS = "eval/turned,eval/passed"
 PAPER_RESULTS = Path(__file__).parent.parent / "paper_results.yaml"
 PAPER_ENV_PRESET = "paper"  # Table 1's settings are the envs' paper presets
 FLE = "fle"
-# The arms a spec runs with `fle`'s own defaults (the latent study's choice) beside the paper's
-# FLE: their sweep points set algo_defaults: true (configs/sweeps/table1.yaml).
-WITH_DEFAULTS = "algo_defaults=True"
+# The arms a spec runs with `fle`'s extensions (the latent study's choice) beside the paper's FLE:
+# their sweep points set recipe: fle (configs/sweeps/table1.yaml).
+WITH_DEFAULTS = "recipe=fle"
 
 
 TEST_HEAD = ["t", "dof", "p (Welch)", "U", "p (MW)", "Holm p (Welch)", "Holm p (MW)"]

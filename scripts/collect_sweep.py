@@ -1,6 +1,7 @@
 """Copy what a committed result needs from a sweep folder: per run its metrics.csv, run.json,
 resolved config.yaml and, where `fle inspect heatmap` or `fle inspect modes` made one,
-inspect/heatmap.json (without its per-sample arrays) and inspect/modes.json (no checkpoints,
+inspect/heatmap.json (without its per-sample arrays), inspect/modes.json and the final
+checkpoint's evaluations that scripts/coordinated_summary.py wrote (no checkpoints,
 replay data or TensorBoard files), with the points' point.yaml and the sweep's sweep.json,
 under RESULTS_DIR/runs (so that `fle report RESULTS_DIR/runs` reads them as it read the
 sweep), and RESULTS_DIR/provenance.json (commit, machine, releases, wall time; the machine is
@@ -36,7 +37,9 @@ from fle.bench.common import machine_info
 from fle.sweep import point_has
 from fle.system import cpu_model
 
-PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json", "inspect/modes.json")
+PER_RUN = ("metrics.csv", "run.json", "config.yaml", "inspect/heatmap.json", "inspect/modes.json",
+           # scripts/coordinated_summary.py --evaluate: `fle eval` of the final checkpoint per mode
+           "eval_sample.json", "eval_mean.json", "eval_policy.json")
 # ``fle inspect heatmap``'s per-sample arrays (1000 actions and next positions) stay with the run;
 # the copy keeps what ``fle report`` reads (its step, shares, cosines) and the scene.
 HEATMAP_ARRAYS = ("actions", "next_positions")

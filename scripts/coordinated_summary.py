@@ -3,7 +3,7 @@ final evaluation, joint captures while training and what exploration added; the 
 comparisons (Welch's t and Mann-Whitney U, Holm-corrected); curves of return, captures and the
 cross-agent correlation. Reads run folders only (`fle report`'s reading functions).
 
-    python scripts/coordinated_summary.py runs/coordinated --out results/coordinated [--eval-seed 777]
+    python scripts/coordinated_summary.py runs/coordinated --out results/coordinated/n5 --agents 5 [--eval-seed 777]
 
 With ``--evaluate``, each run's final checkpoint is also evaluated by `fle eval` at one seed for
 every arm (10 episodes): FLE with sampled z_g and with z_g = mu, the baselines without noise; the
@@ -83,6 +83,7 @@ def main() -> int:
     ap.add_argument("--eval-seed", type=int, default=777)
     ap.add_argument("--eval-episodes", type=int, default=10)
     ap.add_argument("--stat", default="captures", help="the task's success statistic (Turnplate: turned)")
+    ap.add_argument("--agents", type=int, help="only the runs of this team size (a sweep holding several)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -90,7 +91,7 @@ def main() -> int:
     arms: dict[str, list] = {a: [] for a in ARMS}
     for r in runs:
         label = arm_of(r.config)
-        if label is not None and r.complete:
+        if label is not None and r.complete and args.agents in (None, r.config["agents"]):
             arms[label].append(r)
     if args.evaluate:
         for rs in arms.values():

@@ -24,8 +24,8 @@ class Config:
 
     # -- what to run -------------------------------------------------------------------------
     # The built-in default is the README's main job: the smallest setting that visibly learns in
-    # a few minutes on a laptop CPU (MADDPG on Two Cars: final evaluation 3.9 above the first over
-    # 3 seeds, README). FLE does not learn it reliably at that budget (docs/latent.md).
+    # a few minutes on a laptop CPU (MADDPG on Two Cars; the measurement is in the README, and
+    # why FLE is not the default in docs/latent.md).
     env: str = F("two_cars", "Environment name (see `fle list`), 'pettingzoo:<module path>' or 'vmas:<scenario>'.")
     agents: int = F(2, "Number of agents.", min=1)
     algo: str = F("maddpg", "Algorithm, a name `fle list` shows.")

@@ -11,7 +11,7 @@ evaluations and runs:
   on s at all.
 
 ``explore/action_std`` (every algorithm) is measured while collecting instead: see
-``fle/training.py: ExploreStats``.
+``fle/algos/exploration.py: ExploreStats``.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from fle.algos.maddpg import OUNoise
+from fle.algos.exploration import OUNoise
 from fle.config import Config
 from fle.fields import ArgParser, ConfigError, bounded, parse_sets
 from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything

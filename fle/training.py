@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from fle.algos import ALGOS, defaults_of
-from fle.algos.maddpg import EXPLORE_COLUMNS
+from fle.algos.exploration import EXPLORE_COLUMNS
 from fle.buffer import ReplayBuffer
 from fle.config import Config, build_config, to_dict
 from fle.diagnostics import PROBE_COPIES, PROBE_SEED_OFFSET, latent_diagnostics, probe_states

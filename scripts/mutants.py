@@ -129,9 +129,9 @@ MUTANTS = [
     m("losses.running_std_no_cross_term", "Chan's update without the between-chunk term", "fle/algos/maddpg.py",
       "self.m2 += var * n + delta * delta * self.count * n / total", "self.m2 += var * n", LOSSES, "-k", "running_std"),
     # -- exploration noise -----------------------------------------------------------------
-    m("noise.ou_never_reset", "OUNoise.reset does nothing", "fle/algos/maddpg.py",
+    m("noise.ou_never_reset", "OUNoise.reset does nothing", "fle/algos/exploration.py",
       "self.x[mask] = 0.0", "pass", LOOP, "-k", "ou_noise"),
-    m("noise.ou_random_walk", "OU noise without mean reversion", "fle/algos/maddpg.py",
+    m("noise.ou_random_walk", "OU noise without mean reversion", "fle/algos/exploration.py",
       "self.x += -self.theta * self.x + self.sigma", "self.x += self.sigma", LOOP, "-k", "ou_noise"),
     # -- the loop --------------------------------------------------------------------------
     m("loop.term_trunc_merged", "terminations and truncations merged before the buffer", "fle/training.py",

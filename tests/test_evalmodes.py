@@ -11,7 +11,7 @@ import torch
 from conftest import TINY
 from fle import training
 from fle.algos import ALGOS, latent_algos
-from fle.algos.maddpg import EXPLORE_COLUMNS
+from fle.algos.exploration import EXPLORE_COLUMNS
 from fle.cli import main
 from fle.evalmodes import EVAL_MODES, eval_prefix
 from fle.runs import MetricsWriter

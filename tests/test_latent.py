@@ -13,7 +13,7 @@ from torch import nn
 
 from conftest import TINY
 from fle.algos import ALGOS
-from fle.algos.fle import LatentNoise
+from fle.algos.exploration import LatentNoise
 from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
 from fle.config import PRESETS, ConfigError, build_config
@@ -865,7 +865,7 @@ def test_heatmap_of_a_run_not_trained_on_the_didactic_scene(tmp_path, capsys):
 
 
 def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
-    from fle.algos.maddpg import ExploreStats
+    from fle.algos.exploration import ExploreStats
 
     stats = ExploreStats()
     assert math.isnan(stats.std())  # nothing collected yet

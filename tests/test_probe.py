@@ -8,7 +8,7 @@ import pytest
 import torch
 
 import fle.probe as probe_mod
-from fle.algos.maddpg import ExploreStats, OUNoise
+from fle.algos.exploration import ExploreStats, OUNoise
 from fle.cli import main
 from fle.config import PRESETS, build_config
 from fle.envs.base import StepResult, VecEnv

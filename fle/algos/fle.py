@@ -8,12 +8,11 @@ noise. Everything else (critics, targets, the update order) is MADDPG's.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import torch
 from torch import nn
 
+from fle.algos.exploration import LatentNoise
 from fle.algos.maddpg import MADDPG, make_mlp, split_preact
 from fle.diagnostics import LATENT_COLUMNS
 from fle.evalmodes import EVAL_MODES, EvalMode
@@ -99,52 +98,6 @@ class LatentRegressor(nn.Module):
     def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """``s`` ``[B, N * obs_dim]``, ``a`` ``[B, N * act_dim]`` -> ``[B, out_dim]``."""
         return self.net(torch.cat([s, a], -1).unsqueeze(1)).squeeze(1)
-
-
-class LatentNoise:
-    """eps of Eq. 5 when collecting, one process per env copy ``[n_envs, 1 or N, latent_dim]``, that
-    holds over time instead of being drawn afresh at every step (Algorithm 1):
-
-    - ``corr`` > 0: AR(1), eps_t = corr * eps_{t-1} + sqrt(1 - corr^2) * xi_t, xi_t ~ N(0, I), and
-      eps_0 ~ N(0, I) at an episode start: N(0, I) at every step, lag-k correlation corr^k.
-    - else eps drawn at an episode start and every ``hold`` steps, held in between; ``hold`` 0
-      holds it for the whole episode (MAVEN's committed exploration, Mahajan et al. 2019).
-
-    Draws come from torch's generator, as the white latent's do. The replay stores no latent: the
-    updates still draw a fresh z_g for every sampled state."""
-
-    def __init__(self, shape, corr: float, hold: int, device):
-        self.corr, self.hold = corr, hold
-        self.eps = torch.zeros(shape, device=device)
-        self.age = torch.zeros(shape[0], dtype=torch.long, device=device)  # steps since the episode start
-        self.start = torch.ones(shape[0], dtype=torch.bool, device=device)
-
-    def sample(self) -> torch.Tensor:
-        xi = torch.randn(self.eps.shape, device=self.eps.device)
-        if self.corr > 0:
-            new = self.corr * self.eps + math.sqrt(1.0 - self.corr ** 2) * xi
-            redraw = self.start
-        else:
-            new = self.eps
-            redraw = self.start | (self.age % self.hold == 0) if self.hold > 0 else self.start
-        self.eps = torch.where(redraw.view(-1, 1, 1), xi, new)
-        self.age += 1
-        self.start[:] = False
-        return self.eps
-
-    def reset(self, mask: np.ndarray) -> None:
-        """Episodes that ended in the copies ``mask``: their next eps starts afresh."""
-        m = torch.as_tensor(mask, device=self.start.device)
-        self.start[m] = True
-        self.age[m] = 0
-
-    def state_dict(self) -> dict:
-        return {"eps": self.eps.cpu(), "age": self.age.cpu(), "start": self.start.cpu()}
-
-    def load_state_dict(self, s: dict) -> None:
-        self.eps = s["eps"].to(self.eps.device)
-        self.age = s["age"].to(self.age.device)
-        self.start = s["start"].to(self.start.device)
 
 
 class FLEActor(nn.Module):

@@ -11,7 +11,6 @@ local critic per agent (``share_actor``, ``local_critic``).
 from __future__ import annotations
 
 import copy
-import math
 from typing import Callable
 
 import numpy as np
@@ -19,6 +18,7 @@ import torch
 from torch import nn
 from torch.optim.adam import adam
 
+from fle.algos.exploration import ExploreStats, OUNoise, with_noise
 from fle.config import Config
 from fle.evalmodes import EVAL_MODES, EvalMode
 from fle.losses import actor_loss, critic_loss, preactivation_penalty
@@ -52,100 +52,6 @@ class RunningStd:
 
     def load_state_dict(self, s: dict) -> None:
         self.count, self.mean, self.m2 = s["count"], s["mean"], s["m2"]
-
-
-class OUNoise:
-    """Ornstein-Uhlenbeck exploration noise, one process per env, agent and action dimension
-    (dt = 1): x <- x - theta * x + sigma * N(0, 1).
-
-    ``corr`` > 0 (``ou_corr``) shares it across agents: every agent's noise is
-    sqrt(1 - corr) x_i + sqrt(corr) c, with c one more process per env copy and action dimension,
-    seen by all agents. Each agent's noise is then the same OU process as without sharing (a sum of
-    independent OU processes with one theta is one, its variances adding up) and two agents'
-    noises correlate by ``corr``; 1 broadcasts one process to the whole team. Agents share an action
-    space here (``[n_envs, N, act_dim]``), so component k means the same for every agent."""
-
-    def __init__(self, shape, theta: float, sigma: float, rng: np.random.Generator, corr: float = 0.0):
-        self.theta, self.sigma, self.rng, self.corr = theta, sigma, rng, corr
-        self.x = np.zeros(shape, np.float32)
-        # drawn only when shared, so that ou_corr = 0 keeps the generator's stream as it was
-        self.shared = np.zeros((shape[0], 1, shape[2]), np.float32) if corr > 0 else None
-
-    def sample(self) -> np.ndarray:
-        self.x += -self.theta * self.x + self.sigma * self.rng.standard_normal(self.x.shape, np.float32)
-        if self.shared is None:
-            return self.x
-        self.shared += -self.theta * self.shared + self.sigma * self.rng.standard_normal(self.shared.shape, np.float32)
-        return np.float32(math.sqrt(1.0 - self.corr)) * self.x + np.float32(math.sqrt(self.corr)) * self.shared
-
-    def reset(self, mask: np.ndarray) -> None:
-        self.x[mask] = 0.0
-        if self.shared is not None:
-            self.shared[mask] = 0.0
-
-    def state_dict(self) -> dict:
-        shared = {"shared": torch.from_numpy(self.shared.copy())} if self.shared is not None else {}
-        return {"x": torch.from_numpy(self.x.copy()), **shared}
-
-    def load_state_dict(self, s: dict) -> None:
-        self.x[...] = s["x"].numpy()
-        if self.shared is not None:
-            self.shared[...] = s["shared"].numpy()
-
-
-# The metrics.csv columns of ExploreStats: every algorithm's, whatever its log_columns (training.metric_columns)
-EXPLORE_COLUMNS = ("explore/action_std", "explore/corr")
-
-
-class ExploreStats:
-    """What exploration adds to the policy's action while collecting (the clipped OU noise of
-    the baselines; for FLE the action at the sampled z_g minus the action at z_g = mu), over
-    the steps and env copies since the last log row:
-
-    - ``explore/action_std``: its std per agent and action dimension, averaged;
-    - ``explore/corr``: the correlation of two agents' additions in the same action dimension,
-      averaged over agent pairs and dimensions (1: the team explores as one; 0: each agent alone;
-      NaN with one agent or no exploration)."""
-
-    def __init__(self):
-        self.count, self.total, self.squares, self.cross = 0, 0.0, 0.0, 0.0
-
-    def add(self, added: np.ndarray) -> None:
-        """``added`` ``[n_envs, N, act_dim]``."""
-        self.count += added.shape[0]
-        self.total = self.total + added.sum(0, dtype=np.float64)
-        self.squares = self.squares + np.square(added, dtype=np.float64).sum(0)
-        d = added.astype(np.float64)
-        self.cross = self.cross + np.einsum("eia,eja->ija", d, d)  # [N, N, act_dim]
-
-    def std(self) -> float:
-        if self.count == 0:
-            return math.nan
-        mean = self.total / self.count
-        return float(np.sqrt(np.maximum(self.squares / self.count - mean * mean, 0.0)).mean())
-
-    def corr(self) -> float:
-        if self.count == 0 or np.ndim(self.cross) < 3 or self.cross.shape[0] < 2:
-            return math.nan
-        mean = self.total / self.count                                        # [N, A]
-        cov = self.cross / self.count - mean[:, None, :] * mean[None, :, :]    # [N, N, A]
-        var = np.maximum(np.diagonal(cov).T, 0.0)                              # [N, A]
-        i, j = np.triu_indices(mean.shape[0], 1)
-        denom = np.sqrt(var[i] * var[j])
-        valid = denom > 1e-12
-        return float((cov[i, j][valid] / denom[valid]).mean()) if valid.any() else math.nan
-
-    def clear(self) -> None:
-        self.__init__()
-
-    def state_dict(self) -> dict:
-        return {"count": self.count, "total": torch.as_tensor(self.total), "squares": torch.as_tensor(self.squares),
-                "cross": torch.as_tensor(self.cross)}
-
-    def load_state_dict(self, s: dict) -> None:
-        self.count, self.total, self.squares = s["count"], s["total"].numpy(), s["squares"].numpy()
-        # a checkpoint from before explore/corr: the row it continues has no correlation
-        self.cross = s["cross"].numpy() if "cross" in s else 0.0
 
 
 def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_act: str | None = None) -> GroupedMLP:
@@ -519,11 +425,6 @@ class MADDPG(nn.Module):
         self.critic_opt.load_state_dict(s["critic_opt"])
         self.actor_opt.load_state_dict(s["actor_opt"])
         self.reward_std.load_state_dict(s["reward_std"])
-
-
-def with_noise(act: np.ndarray, noise: OUNoise) -> np.ndarray:
-    """The action collected: the policy's plus one step of the OU process, clipped to the action box."""
-    return np.clip(act + noise.sample(), -1.0, 1.0)
 
 
 def split_preact(out) -> tuple[torch.Tensor, dict]:

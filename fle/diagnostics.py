@@ -55,10 +55,11 @@ def latent_diagnostics(learner, states: np.ndarray, n_latents: int = PROBE_LATEN
     devices = [device] if device.type == "cuda" else []
     with torch.random.fork_rng(devices=devices):
         torch.manual_seed(seed)
-        sampled, _ = learner.policy(o.repeat_interleave(n_latents, 0))
+        sampled = learner.policy(o.repeat_interleave(n_latents, 0)).action
     sampled = sampled.view(s, n_latents, *sampled.shape[1:])  # [S, K, N, A]
-    at_mean, extras = learner.policy(o, latent="mean")  # [S, N, A]
+    mean = learner.policy(o, latent="mean")
+    at_mean = mean.action  # [S, N, A]
     return {"fle/z_spread": sampled.std(1).mean().item(),
             "fle/state_spread": at_mean.std(0).mean().item(),
             "fle/saturation": (sampled.abs() > SATURATED).float().mean().item(),
-            "fle/mu_state_std": extras["mu"].std(0).mean().item()}
+            "fle/mu_state_std": mean.mu.std(0).mean().item()}

@@ -32,9 +32,9 @@ class LatentUsageLoss(NamedTuple):
 
 
 class CommanderLoss(NamedTuple):
-    loss: torch.Tensor      # Eq. 9's value, logged
+    loss: torch.Tensor      # Eq. 9's value, logged; its gradient is never taken
     kl: torch.Tensor        # mean KL(q_phi(z|s) || N(0, I)) over the batch
-    backprop: torch.Tensor  # beta * kl: what the commander adds to the actor update's backward pass
+    kl_term: torch.Tensor   # beta * kl: the part of Eq. 9 backpropagated from here
 
 
 def td_target(reward, q_next, done, gamma: float) -> torch.Tensor:
@@ -66,14 +66,26 @@ def commander_loss(q_pi, mu, log_var, beta: float) -> CommanderLoss:
     """Eq. 9: -(1/N) sum_i E[Q_i] + beta * KL(q_phi(z|s) || p(z)), the path derivative reaching
     phi through every a_i and z_g.
 
-    ``loss`` is its value, for the logs; its gradient is not taken from it. The path term comes
-    from the actor loss (Eq. 8, -sum_i E[Q_i]) in the same backward pass: z_g enters the
-    decoders through ``scale_grad(z_g, 1/N)`` (``FLE.policy``; a sequential update averages its N
-    agent steps instead), so phi receives exactly -(1/N) sum_i dE[Q_i]/dphi, and ``backprop``
-    (beta * KL) adds the rest of Eq. 9. tests/test_algos.py compares this one-pass gradient with
-    Eq. 9's, differentiated on its own."""
+    Eq. 9 is backpropagated in two parts, in the actor update's one backward pass:
+
+    - the KL term, ``kl_term`` (beta * KL), from here;
+    - the path term, -(1/N) sum_i dE[Q_i]/dphi, from the actor loss (Eq. 8, -sum_i E[Q_i]):
+      z_g enters the decoders through :func:`commander_path_term`, which scales z_g's gradient
+      by 1/N on its way to phi (``FLE.policy``; a sequential update averages its N agent steps
+      instead), so phi receives exactly Eq. 9's average while each actor keeps its own Eq. 8.
+
+    ``loss`` is Eq. 9's value, for the logs only: backpropagating it too would give phi its path
+    term twice and the actors a second, 1/N-weighted one. tests/test_algos.py compares the
+    one-pass gradient with Eq. 9's, differentiated on its own."""
     kl = kl_to_standard_normal(mu, log_var).mean()
     return CommanderLoss(-q_pi.mean(1).mean() + beta * kl, kl, beta * kl)
+
+
+def commander_path_term(z_g: torch.Tensor, scale: float) -> torch.Tensor:
+    """z_g as the decoders read it in the actor update: the same values, and on the way back the
+    actors' gradient with respect to z_g (from Eq. 8's -sum_i E[Q_i]) times ``scale`` (1/N in a
+    joint update): what reaches phi from here is Eq. 9's path term (see :func:`commander_loss`)."""
+    return scale_grad(z_g, scale)
 
 
 def preactivation_penalty(preact, coef: float) -> torch.Tensor:

@@ -103,7 +103,7 @@ class GroupedMLP(nn.Module):
     def group_forward(self, g: int, x: torch.Tensor, preact: bool = False):
         """Group ``g`` alone on ``x`` ``[batch, in]`` -> ``[batch, out]`` (and the output before its
         tanh with ``preact``), through plain autograd ops: one agent's critic or actor in a
-        sequential actor update (``MADDPG.update_sequential``) without the other N - 1. A shared
+        sequential actor update (``fle.algos.sequential``) without the other N - 1. A shared
         network (one group) serves every ``g``."""
         g = g if self.n_groups > 1 else 0
         weights, biases = self.weights, self.biases

@@ -66,7 +66,7 @@ def main() -> None:
         if loop.c.env_steps % args.every == 0:
             states = torch.as_tensor(np.concatenate(recent), dtype=torch.float32)
             with torch.no_grad():
-                act, _ = loop.learner.policy(states, mode="eval_mean")
+                act = loop.learner.policy(states, latent="mean").action
                 q = loop.learner.q(loop.learner.critic, states, act)
             evaluate = loop.eval_due()
             row = loop.log_row(evaluate_now=evaluate)

@@ -5,6 +5,7 @@ import pytest
 import torch
 
 from fle.algos import ALGOS
+from fle.algos.maddpg import PolicyOut
 from fle.buffer import Batch
 from fle.config import build_config
 from fle.losses import commander_loss
@@ -42,7 +43,7 @@ def test_critic_step_leaves_actor_and_commander(algo):
     actor, critic = snapshot(learner.actor), snapshot(learner.critic)
     cmd = snapshot(learner.actor.commander) if learner.has_latent else None
     with torch.no_grad():
-        next_act, _ = learner.policy(b.next_obs, target=True)
+        next_act = learner.policy(b.next_obs, target=True).action
         q_next = learner.q(learner.critic_target, b.next_obs, next_act)
     q = learner.q(learner.critic, b.obs, b.act)
     from fle.losses import critic_loss
@@ -81,20 +82,20 @@ def test_actor_loss_reaches_commander_with_eq9_gradient():
     def forward(scale):
         torch.manual_seed(5)
         if scale:
-            act, ex = learner.policy(b.obs, update=True)
+            out = learner.policy(b.obs, update=True)
         else:  # the same sample without the 1/N gradient scaling
             z, mu, lv = learner.sample_z(b.obs, target=False)
-            act, ex = learner.actor.decoder(b.obs, z), {"mu": mu, "log_var": lv}
-        q_pi = learner.q_own(b.obs, b.act, act)
-        return q_pi, ex
+            out = PolicyOut(learner.actor.decoder(b.obs, z), None, mu, lv)
+        q_pi = learner.q_own(b.obs, b.act, out.action)
+        return q_pi, out
 
     q_pi, ex = forward(scale=True)
-    extra, _ = learner.extra_actor_loss({**ex, "q_pi": q_pi})
+    extra, _ = learner.commander_term(ex, q_pi)
     commander, decoder = learner.actor.commander, learner.actor.decoder
     params = list(commander.parameters()) + list(decoder.parameters())
     got = torch.autograd.grad(-q_pi.mean(0).sum() + extra, params)
     q_pi2, ex2 = forward(scale=False)
-    want_cmd = torch.autograd.grad(commander_loss(q_pi2, ex2["mu"], ex2["log_var"], 0.3).loss,
+    want_cmd = torch.autograd.grad(commander_loss(q_pi2, ex2.mu, ex2.log_var, 0.3).loss,
                                    list(commander.parameters()), retain_graph=True)
     want_act = torch.autograd.grad(-q_pi2.mean(0).sum(), list(decoder.parameters()), allow_unused=True)
     n_cmd = len(want_cmd)
@@ -274,7 +275,7 @@ def test_iddpg_actor_i_gradient_comes_from_q_i_alone():
     other critic's value reaches actor i."""
     learner = make("iddpg")
     b = batch()
-    new_act, _ = learner.policy(b.obs, update=True)
+    new_act = learner.policy(b.obs, update=True).action
     q_pi = learner.q_own(b.obs, b.act, new_act)
     for i in range(N):
         d_actor = torch.autograd.grad(q_pi[:, i].sum(), learner.actor.flat, retain_graph=True)[0]
@@ -311,3 +312,23 @@ def test_iddpg_explores_with_ou_noise_shared_by_ou_corr():
     learner.start_exploring(4, np.random.default_rng(0))
     noise = learner.noise.sample()
     assert not np.allclose(noise[:, 0], noise[:, 1])  # ou_corr = 0: each agent its own
+
+
+def test_the_algorithms_differ_from_maddpg_by_its_listed_hooks_as_the_docs_list_them():
+    """What a variant overrides of MADDPG is one of ``MADDPG.HOOKS`` (issue 26: a handful of typed
+    hooks, not a re-implementation), FLE overrides each of them, and docs/design.md lists the
+    same hooks in the same order."""
+    from pathlib import Path
+
+    from fle.algos.maddpg import MADDPG
+
+    inherited = {name for name in vars(MADDPG) if not name.startswith("__")}
+    for spec in ALGOS.values():
+        below = spec.cls.__mro__[:spec.cls.__mro__.index(MADDPG)]
+        overridden = {name for cls in below for name in vars(cls) if name in inherited}
+        flags = {"share_actor", "local_critic", "has_latent", "eval_modes"}
+        assert overridden <= set(MADDPG.HOOKS) | flags, spec.name
+    fle = ALGOS["fle"].cls
+    assert {name for name in MADDPG.HOOKS if vars(fle).get(name) is not None} == set(MADDPG.HOOKS)
+    design = (Path(__file__).parents[1] / "docs" / "design.md").read_text()
+    assert ", ".join(f"`{h}`" for h in MADDPG.HOOKS) in design

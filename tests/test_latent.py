@@ -14,6 +14,7 @@ from torch import nn
 from conftest import TINY
 from fle.algos import ALGOS
 from fle.algos.exploration import LatentNoise
+from fle.algos.maddpg import PolicyOut
 from fle.buffer import Batch, ReplayBuffer
 from fle.cli import main
 from fle.config import PRESETS, ConfigError, build_config
@@ -200,7 +201,7 @@ def test_partners_from_their_policies_are_detached():
     learner = make("maddpg", others_actions="policy")
     b = batch()
     learner.critic.requires_grad_(False)
-    new_act, _ = learner.policy(b.obs)
+    new_act = learner.policy(b.obs).action
     q_pi = learner.q_own(b.obs, new_act.detach(), new_act)
     flat = torch.autograd.grad(q_pi[:, 0].sum(), learner.actor.flat)[0]
     g = learner.actor.split(flat)[0][0]  # first-layer weights, [agent, in, out]
@@ -253,9 +254,9 @@ def test_preact_penalty_value_and_gradient_on_a_tiny_network():
 @pytest.mark.parametrize("algo", ["maddpg", "fle"])
 def test_policy_returns_the_pre_activations_with_preact_l2(algo):
     learner = make(algo, preact_l2=1e-3)
-    act, extras = learner.policy(batch().obs, update=True)
-    assert torch.allclose(act, torch.tanh(extras["preact"]), atol=1e-6)
-    assert "preact" not in make(algo).policy(batch().obs, update=True)[1]
+    out = learner.policy(batch().obs, update=True)
+    assert torch.allclose(out.action, torch.tanh(out.preact), atol=1e-6)
+    assert make(algo).policy(batch().obs, update=True).preact is None
 
 
 def test_out_init_starts_the_tanh_layer_small():
@@ -435,8 +436,8 @@ def test_latent_usage_term_reaches_decoders_and_regressor_never_critics_nor_comm
     learner = make(algo, mi_coef=1.0)
     b = batch()
     learner.critic.requires_grad_(False)  # as in the actor update
-    _, extras = learner.policy(b.obs, update=True)
-    learner.latent_usage(b.obs, extras["z_g"], None).loss.backward()
+    z_g = learner.policy(b.obs, update=True).z_g
+    learner.latent_usage(b.obs, z_g, None).loss.backward()
     for net in (learner.actor.decoder.head, learner.actor.decoder.local):
         g = net.split(net.flat.grad)[0][0]
         assert all(g[i].abs().sum() > 0 for i in range(N))  # through every a_i
@@ -501,12 +502,14 @@ def test_own_policy_is_the_policy_with_only_that_agent_differentiated(algo, over
     learner = make(algo, agent_updates="sequential", others_actions="policy", preact_l2=0.1, **over)
     obs = batch().obs
     torch.manual_seed(4)
-    full, extras = learner.policy(obs, update=True)
+    out = learner.policy(obs, update=True)
+    full = out.action
     torch.manual_seed(4)  # the same z_g
-    own, current, own_extras = learner.own_policy(obs, 1)
+    own_out, current = learner.own_policy(obs, 1)
+    own = own_out.action
     assert torch.allclose(own, full[:, 1], atol=1e-6) and torch.allclose(current, full, atol=1e-6)
     assert not current.requires_grad
-    assert torch.allclose(own_extras["preact"][:, 0], extras["preact"][:, 1], atol=1e-6)
+    assert torch.allclose(own_out.preact[:, 0], out.preact[:, 1], atol=1e-6)
     params = list(learner.actor.parameters())
 
     def grads(loss):
@@ -515,8 +518,8 @@ def test_own_policy_is_the_policy_with_only_that_agent_differentiated(algo, over
         return [p.grad.clone() for p in params]
 
     weights = torch.randn_like(own)  # a loss on a_2 alone
-    want = grads((full[:, 1] * weights).sum() + extras["preact"][:, 1].square().sum())
-    got = grads((own * weights).sum() + own_extras["preact"][:, 0].square().sum())
+    want = grads((full[:, 1] * weights).sum() + out.preact[:, 1].square().sum())
+    got = grads((own * weights).sum() + own_out.preact[:, 0].square().sum())
     assert all(torch.allclose(g_full, g_own, atol=1e-6) for g_full, g_own in zip(want, got))
     assert all(g.abs().sum() > 0 for g in got)  # every actor network is reached (agent 2's slices)
 
@@ -527,7 +530,7 @@ def test_sequential_update_equals_the_first_written_one(algo, monkeypatch):
     slices) against ``fle bench train``'s reference of it (the full joint pass at every step, Adam
     stepped whole and the other groups restored): the same networks and Adam state after three
     updates, one batch per agent, with everything that touches a step turned on."""
-    from fle.algos import maddpg
+    from fle.algos import sequential
     from fle.bench.train_bench import full_pass_reference
 
     common = {"agent_updates": "sequential", "others_actions": "policy", "preact_l2": 0.1, "actor_lr": 1e-2,
@@ -538,7 +541,7 @@ def test_sequential_update_equals_the_first_written_one(algo, monkeypatch):
         torch.manual_seed(k)
         fast.update(b)
         with monkeypatch.context() as m:
-            m.setattr(maddpg, "step_one_group", maddpg.first_step_one_group)
+            m.setattr(sequential, "step_one_group", sequential.first_step_one_group)
             torch.manual_seed(k)
             ref.update(b)
     for p, q in zip(fast.parameters(), ref.parameters()):
@@ -550,6 +553,56 @@ def test_sequential_update_equals_the_first_written_one(algo, monkeypatch):
         assert torch.allclose(s["exp_avg_sq"], r["exp_avg_sq"], atol=1e-7)
 
 
+@pytest.mark.parametrize("case", ["maddpg", "iddpg", "fle", "fle_shared_batch", "fle_indep"])
+def test_sequential_update_equals_the_one_it_replaced(case):
+    """The agent-by-agent update (``fle.algos.sequential``) against the one it replaced
+    (``MADDPG.update_sequential`` of 7c91632, Adam on group i's slices through torch's private
+    functional ``adam``): every trained network after three updates equals what that code wrote to
+    tests/data/sequential_reference.json (tests/sequential_reference.py says how). Bit for bit
+    on the machine that wrote it; the tolerance is for other machines' kernels, far below what a
+    changed step gives (a step count off by one moves weights by ~1e-3)."""
+    from pathlib import Path
+
+    import sequential_reference
+
+    want = json.loads((Path(__file__).parent / "data" / "sequential_reference.json").read_text())[case]
+    got = sequential_reference.run(case)
+    assert got.keys() == want.keys()
+    for name in want:
+        np.testing.assert_allclose(got[name], want[name], rtol=0, atol=1e-6, err_msg=name)
+
+
+def test_one_groups_step_is_an_optimiser_of_its_own_bit_for_bit():
+    """``step_one_group`` (an Adam over group i's slices; before the first step, the whole step
+    with the other groups put back) against N separate Adams, one per agent over its own copy of
+    its slices, stepped in turn for three rounds: the same weights and moments, bit for bit, and
+    each agent's own step count."""
+    from fle.algos.sequential import group_views, step_one_group
+
+    torch.manual_seed(0)
+    net = GroupedMLP(N, 13, [37, 9], 5)
+    opt = torch.optim.Adam(net.parameters(), lr=0.01, fused=True)
+    own = [[v[g].detach().clone().requires_grad_(True) for v in group_views(net, net.flat)] for g in range(N)]
+    opts = [torch.optim.Adam(p, lr=0.01, fused=True) for p in own]
+    g = torch.Generator().manual_seed(1)
+    for _ in range(3):
+        for i in range(N):
+            grad = torch.randn(net.flat.shape, generator=g)
+            net.flat.grad = grad.clone()
+            step_one_group(opt, [net], i)
+            for p, v in zip(own[i], group_views(net, grad)):
+                p.grad = v[i].clone()
+            opts[i].step()
+        opt.state[net.flat]["step"] += 1  # the round's end, as update_sequential does
+    for i in range(N):
+        state = opt.state[net.flat]
+        for k, p in enumerate(own[i]):
+            assert torch.equal(group_views(net, net.flat.detach())[k][i], p.detach())
+            assert torch.equal(group_views(net, state["exp_avg"])[k][i], opts[i].state[p]["exp_avg"])
+            assert torch.equal(group_views(net, state["exp_avg_sq"])[k][i], opts[i].state[p]["exp_avg_sq"])
+            assert opts[i].state[p]["step"].item() == state["step"].item() == 3
+
+
 def test_own_policy_skips_the_partners_pass_with_batch_partners():
     learner = make("maddpg", agent_updates="sequential", others_actions="batch")
     assert learner.own_policy(batch().obs, 0)[1] is None
@@ -558,8 +611,8 @@ def test_own_policy_skips_the_partners_pass_with_batch_partners():
 def test_latent_usage_term_in_a_sequential_step_reaches_that_agent_only():
     learner = make("fle", mi_coef=1.0, agent_updates="sequential")
     b = batch()
-    _, extras = learner.policy(b.obs, update=True)
-    learner.latent_usage(b.obs, extras["z_g"], 1).loss.backward()
+    z_g = learner.policy(b.obs, update=True).z_g
+    learner.latent_usage(b.obs, z_g, 1).loss.backward()
     head = learner.actor.decoder.head
     g = head.split(head.flat.grad)[0][0]
     assert g[1].abs().sum() > 0 and g[0].abs().sum() == 0 and g[2].abs().sum() == 0
@@ -570,8 +623,7 @@ def test_latent_usage_term_in_a_sequential_step_is_agent_is_share_of_the_joint_t
     to its slice of the joint gradient (the partners' actions held fixed, not negated or doubled)."""
     learner = make("fle", mi_coef=1.0)
     b = batch()
-    _, extras = learner.policy(b.obs, update=True)
-    z = extras["z_g"].detach()
+    z = learner.policy(b.obs, update=True).z_g.detach()
     head = learner.actor.decoder.head
 
     def grad_of(agent):
@@ -746,7 +798,7 @@ class StubFLE:
         a = self.alpha * z + self.beta * o[..., :self.act_dim]
         if self.offset is not None:
             a = a + torch.as_tensor(self.offset, dtype=torch.float32).view(1, -1, 1)
-        return a, {"mu": o[:, 0, :2]}
+        return PolicyOut(a, mu=o[:, 0, :2])
 
 
 def test_latent_diagnostics_recover_known_spreads():
@@ -785,9 +837,9 @@ def test_fle_explores_by_what_the_sampled_latent_adds_to_the_action_at_its_mean(
     with torch.no_grad():  # as `act` calls them
         torch.manual_seed(5)
         collected, own = learner.explore(o)
-        at_mean, _ = learner.policy(o, latent="mean")
+        at_mean = learner.policy(o, latent="mean").action
         torch.manual_seed(5)
-        sampled, _ = learner.policy(o)  # the same eps draw: the action at that z_g
+        sampled = learner.policy(o).action  # the same eps draw: the action at that z_g
     np.testing.assert_allclose(own, at_mean.numpy(), atol=1e-6)
     np.testing.assert_allclose(collected, sampled.numpy(), atol=1e-6)
     assert np.abs(collected - own).max() > 1e-4  # the latent moves an untrained policy

@@ -13,10 +13,10 @@ import torch
 from torch import nn
 
 from fle.algos.exploration import LatentNoise
-from fle.algos.maddpg import MADDPG, make_mlp, split_preact
+from fle.algos.maddpg import MADDPG, PolicyOut, agent_out, make_mlp
 from fle.diagnostics import LATENT_COLUMNS
 from fle.evalmodes import EVAL_MODES, EvalMode
-from fle.losses import commander_loss, latent_usage_loss, scale_grad
+from fle.losses import commander_loss, commander_path_term, latent_usage_loss
 from fle.nets import GroupedMLP
 
 
@@ -122,8 +122,7 @@ class FLE(MADDPG):
         if cfg.mi_coef > 0:  # trained jointly with the decoders, at the commander's rate
             z_out = cfg.latent_dim * (1 if self.shared_latent else n_agents)
             self.latent_regressor = LatentRegressor(cfg, n_agents * (obs_dim + act_dim), z_out).to(device)
-            self.actor_opt.add_param_group({"params": list(self.latent_regressor.parameters()),
-                                            "lr": self.commander_lr})
+            self.add_aux_module(self.latent_regressor, self.commander_lr)
 
     def build_actor(self, groups: int) -> nn.Module:
         return FLEActor(self.cfg, self.n_agents, self.obs_dim, self.act_dim)
@@ -139,9 +138,6 @@ class FLE(MADDPG):
     def per_agent_nets(self) -> list[GroupedMLP]:
         # the commander serves every agent, even when a single agent makes it one group per agent
         return [m for m in super().per_agent_nets() if m is not self.actor.commander.net]
-
-    def shared_modules(self) -> list[nn.Module]:
-        return [*super().shared_modules(), *([self.latent_regressor] if self.cfg.mi_coef > 0 else [])]
 
     @property
     def primary_eval_mode(self) -> EvalMode:
@@ -174,8 +170,8 @@ class FLE(MADDPG):
     @property
     def latent_grad_scale(self) -> float:
         """Eq. 9 averages the path derivative over agents. A joint update sums the N actor losses
-        in one backward pass, so z_g's gradient is scaled by 1/N; a sequential one averages the
-        commander's gradient over its N agent steps itself."""
+        in one backward pass, so z_g's gradient is scaled by 1/N (``commander_path_term``); a
+        sequential one averages the commander's gradient over its N agent steps itself."""
         return 1.0 if self.cfg.agent_updates == "sequential" else 1.0 / self.n_agents
 
     def sample_z(self, obs: torch.Tensor, target: bool, mean: bool = False, eps: torch.Tensor | None = None):
@@ -201,51 +197,48 @@ class FLE(MADDPG):
         eps = torch.randn((b, 1 if self.shared_latent else n, self.cfg.latent_dim), device=obs.device, dtype=obs.dtype)
         return eps.expand(-1, n, -1)
 
-    def policy(self, obs, target: bool = False, update: bool = False, latent: str = "sample"):
+    def policy(self, obs, target: bool = False, update: bool = False, latent: str = "sample") -> PolicyOut:
+        decoder = (self.actor_target if target else self.actor).decoder
         if latent == "prior":  # evaluation only: no commander pass, so no mu or log_var to return
-            return (self.actor_target if target else self.actor).decoder(obs, self.prior_z(obs)), {}
+            return PolicyOut(decoder(obs, self.prior_z(obs)))
         # In updates z_g is drawn afresh from the current commander for each sampled state
         # (Eq. 8, 9: "z_g = q_phi(s)"); z' ~ q'_phi(z|s') for the critic target (Eq. 7).
         z_g, mu, log_var = self.sample_z(obs, target=target, mean=(latent == "mean"))
-        decoder = (self.actor_target if target else self.actor).decoder
-        extras = {"mu": mu, "log_var": log_var}
-        if update:
-            if self.cfg.mi_coef > 0:
-                extras["z_g"] = z_g.detach()
-            # Eq. 9's path term reaches phi through the actor loss: z_g's gradient scaled by
-            # latent_grad_scale (commander_loss says how); each actor's own (Eq. 8) is untouched.
-            z_g = scale_grad(z_g, self.latent_grad_scale)
+        target_z = z_g.detach() if update and self.cfg.mi_coef > 0 else None
+        if update:  # Eq. 9's path term: the actor loss's gradient reaches phi through z_g, scaled
+            z_g = commander_path_term(z_g, self.latent_grad_scale)
         if self.wants_preact(update):
-            act, extras["preact"] = decoder(obs, z_g, preact=True)
-            return act, extras
-        return decoder(obs, z_g), extras
+            return PolicyOut(*decoder(obs, z_g, preact=True), mu, log_var, target_z)
+        return PolicyOut(decoder(obs, z_g), None, mu, log_var, target_z)
 
-    def own_policy(self, obs, agent: int):
+    def own_policy(self, obs, agent: int) -> tuple[PolicyOut, torch.Tensor | None]:
         # One z_g ~ q_phi(z|s) per state for the whole team; the agent's action carries its gradient
         # to theta_i and, through z_g, to phi (Eq. 8, 9), the partners' are values at the same z_g.
         z_g, mu, log_var = self.sample_z(obs, target=False)
-        extras = {"mu": mu, "log_var": log_var}
         decoder = self.actor.decoder
         current = None
         if self.cfg.others_actions == "policy" or self.cfg.mi_coef > 0:
             with torch.no_grad():
                 current = decoder(obs, z_g)
-        if self.cfg.mi_coef > 0:
-            extras["z_g"], extras["current"] = z_g.detach(), current
-        z_own = scale_grad(z_g[:, agent], self.latent_grad_scale)
-        own, preact = split_preact(decoder.agent_forward(agent, obs[:, agent], z_own, preact=self.wants_preact(True)))
-        return own, current, {**extras, **preact}
+        target_z = z_g.detach() if self.cfg.mi_coef > 0 else None
+        z_own = commander_path_term(z_g[:, agent], self.latent_grad_scale)
+        own = agent_out(decoder.agent_forward(agent, obs[:, agent], z_own, preact=self.wants_preact(True)))
+        return own._replace(mu=mu, log_var=log_var, z_g=target_z), current
 
-    def extra_actor_loss(self, extras: dict):
-        cmd = commander_loss(extras["q_pi"], extras["mu"], extras["log_var"], self.cfg.beta)
-        latent_std = torch.exp(0.5 * extras["log_var"]).mean()
+    def commander_term(self, out: PolicyOut, q_pi: torch.Tensor):
+        """Eq. 9 for the commander: its value logged, its beta * KL backpropagated from here; its
+        path term flows through ``commander_path_term`` in the actors' loss (``commander_loss``)."""
+        cmd = commander_loss(q_pi, out.mu, out.log_var, self.cfg.beta)
+        latent_std = torch.exp(0.5 * out.log_var).mean()
         logs = {"loss/commander": cmd.loss.item(), "fle/kl": cmd.kl.item(), "fle/latent_std": latent_std.item()}
-        loss = cmd.backprop
-        if self.cfg.mi_coef > 0:
-            mi = self.latent_usage(extras["obs"], extras["z_g"], extras["agent"], extras.get("current"))
-            loss = loss + mi.loss
-            logs["fle/latent_mse"] = mi.mse.item()
-        return loss, logs
+        return cmd.kl_term, logs
+
+    def aux_loss(self, out: PolicyOut, obs: torch.Tensor, agent: int | None, current: torch.Tensor | None):
+        """The latent-usage term (``mi_coef``), trained through ``latent_regressor``."""
+        if self.cfg.mi_coef == 0:
+            return 0.0, {}
+        mi = self.latent_usage(obs, out.z_g, agent, current)
+        return mi.loss, {"fle/latent_mse": mi.mse.item()}
 
     def latent_usage(self, obs: torch.Tensor, z_g: torch.Tensor, agent: int | None, current=None):
         """The latent-usage term on the joint action a = pi(o, z_g), all N from the same z_g: its

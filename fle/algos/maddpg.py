@@ -2,23 +2,25 @@
 
 Actors ``pi_i(o_i)`` and centralised critics ``Q_i(s, a_1..a_N)`` are :class:`GroupedMLP`s: one
 batched pass serves every agent. ``s`` is the concatenation of all observations (Sec. 3.1).
-The class exposes the hooks that FLE (``fle.algos.fle``) overrides: how actions are computed for
-acting, for the target and for the actor update, and what the actor loss adds.
-PS-DDPG is this class with a shared actor and one shared local critic, independent DDPG with a
-local critic per agent (``share_actor``, ``local_critic``).
+:class:`MADDPG` is the algorithm and the base of the others: FLE (``fle.algos.fle``) is MADDPG
+plus a commander and overrides the hooks listed in the class's docstring; PS-DDPG is this class
+with a shared actor and one shared local critic, independent DDPG with a local critic per agent
+(``share_actor``, ``local_critic``), as openai/maddpg's DDPG baseline is its MADDPG with
+``local_q_func``. There is one update, :meth:`MADDPG.update`, joint by default; with
+``agent_updates: sequential`` it runs the authors' agent-by-agent order, ``fle.algos.sequential``.
 """
 
 from __future__ import annotations
 
 import copy
-from typing import Callable
+from typing import Callable, NamedTuple
 
 import numpy as np
 import torch
 from torch import nn
-from torch.optim.adam import adam
 
 from fle.algos.exploration import ExploreStats, OUNoise, with_noise
+from fle.algos.sequential import update_sequential
 from fle.config import Config
 from fle.evalmodes import EVAL_MODES, EvalMode
 from fle.losses import actor_loss, critic_loss, preactivation_penalty
@@ -54,6 +56,19 @@ class RunningStd:
         self.count, self.mean, self.m2 = s["count"], s["mean"], s["m2"]
 
 
+class PolicyOut(NamedTuple):
+    """What a policy returns to the update: the action and what the actor loss's terms need
+    (None where the algorithm or the pass has none). Shapes for the joint pass (``policy``); an
+    agent's own pass in a sequential step (``own_policy``) gives ``action`` ``[B, act_dim]`` and
+    ``preact`` ``[B, 1, act_dim]``, agent i's slice."""
+
+    action: torch.Tensor                   # [B, N, act_dim], in [-1, 1]
+    preact: torch.Tensor | None = None     # [B, N, act_dim], the pre-tanh output (with preact_l2, update pass)
+    mu: torch.Tensor | None = None         # [B, latent_dim], FLE's commander mean (Eq. 4)
+    log_var: torch.Tensor | None = None    # [B, latent_dim], its log sigma^2
+    z_g: torch.Tensor | None = None        # [B, N, latent_dim], detached: the latent-usage term's target
+
+
 def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_act: str | None = None) -> GroupedMLP:
     """A :class:`GroupedMLP` with the config's initialisation and hidden activation."""
     return GroupedMLP(groups, in_dim, hidden, out_dim, out_act=out_act, init=cfg.init,
@@ -61,6 +76,27 @@ def make_mlp(cfg: Config, groups: int, in_dim: int, hidden, out_dim: int, out_ac
 
 
 class MADDPG(nn.Module):
+    """MADDPG's learner, and the base of the other algorithms (FLE, PS-DDPG, independent DDPG).
+
+    Class flags: ``share_actor``, ``local_critic``, ``has_latent``, ``eval_modes``. The hooks a
+    subclass overrides are ``HOOKS`` (docs/design.md lists the same, and a test keeps them so);
+    FLE overrides each of them, and the rest of the update is this class's:
+
+    - the actor: ``build_actor`` (the module, its target copied from it), ``actor_param_groups``
+      (its optimiser's groups and learning rates), ``per_agent_nets`` (which of its networks hold
+      one group of weights per agent);
+    - the policy: ``policy`` (a :class:`PolicyOut`, for acting, the target and the update) and
+      ``own_policy`` (one agent's, for a sequential step);
+    - the actor loss beyond Eq. 8: ``commander_term`` (FLE: Eq. 9's beta * KL) and ``aux_loss``
+      (auxiliary components: FLE's latent-usage term), both 0 here;
+    - exploring: ``start_exploring``, ``explore``;
+    - reporting: ``log_columns``, ``primary_eval_mode``.
+
+    Networks an auxiliary loss trains beside the actor register with ``add_aux_module``: they
+    join the actor's optimiser and count as shared by all agents."""
+
+    HOOKS = ("build_actor", "actor_param_groups", "per_agent_nets", "policy", "own_policy", "commander_term",
+             "aux_loss", "start_exploring", "explore", "log_columns", "primary_eval_mode")
     share_actor = False   # one actor for all agents (PS-DDPG), and one local critic if local_critic
     local_critic = False  # Q_i(o_i, a_i) instead of Q_i(s, a_1..a_N) (PS-DDPG, independent DDPG)
     has_latent = False    # FLE: a commander and its latent z_g (diagnosed at every evaluation)
@@ -89,6 +125,13 @@ class MADDPG(nn.Module):
         self.eye = torch.eye(n_agents, device=device)
         self.noise = None  # the collecting exploration process, from start_exploring
         self.explore_stats = ExploreStats()
+        self.aux_modules: list[nn.Module] = []  # add_aux_module's
+
+    def add_aux_module(self, module: nn.Module, lr: float) -> None:
+        """A network that an auxiliary loss (``aux_loss``) trains jointly with the actor, shared
+        by all agents: one more group of the actor's optimiser, at ``lr``."""
+        self.aux_modules.append(module)
+        self.actor_opt.add_param_group({"params": list(module.parameters()), "lr": lr})
 
     # -- hooks --------------------------------------------------------------------------------
     def build_actor(self, groups: int) -> nn.Module:
@@ -108,33 +151,39 @@ class MADDPG(nn.Module):
         """The actor update with ``preact_l2`` needs the pre-tanh outputs."""
         return update and self.cfg.preact_l2 > 0
 
-    def policy(self, obs: torch.Tensor, target: bool = False, update: bool = False, latent: str = "sample"):
-        """Actions ``[B, N, act_dim]`` of the online or ``target`` actors, and the extras the actor
-        loss needs (``preact``, the pre-tanh outputs, with ``preact_l2``). ``update``: the actor
-        update's pass. ``latent`` ('sample' z_g or its 'mean') is FLE's, ignored here."""
+    def policy(self, obs: torch.Tensor, target: bool = False, update: bool = False,
+               latent: str = "sample") -> PolicyOut:
+        """The online or ``target`` actors at ``obs``: actions ``[B, N, act_dim]`` and, in the
+        actor update's pass (``update``) with ``preact_l2``, their pre-tanh outputs. ``latent``
+        ('sample' z_g, its 'mean' or the 'prior') is FLE's, ignored here."""
         actor = self.actor_target if target else self.actor
         if self.wants_preact(update):
-            act, preact = actor(self.actor_input(obs), preact=True)
-            return act, {"preact": preact}
-        return actor(self.actor_input(obs)), {}
+            return PolicyOut(*actor(self.actor_input(obs), preact=True))
+        return PolicyOut(actor(self.actor_input(obs)))
 
-    def own_policy(self, obs: torch.Tensor, agent: int):
-        """Agent ``agent``'s step of a sequential actor update: its action ``[B, act_dim]`` from
-        its own network alone, with the gradient; the joint action ``[B, N, act_dim]`` of the
-        current actors without it (None when the partners' actions come from the batch); the
-        extras (``preact`` of the agent's action, ``[B, 1, act_dim]``). The same values as
-        ``policy(obs, update=True)``, but no pass of the other N - 1 networks is differentiated."""
+    def own_policy(self, obs: torch.Tensor, agent: int) -> tuple[PolicyOut, torch.Tensor | None]:
+        """Agent ``agent``'s step of a sequential actor update: its :class:`PolicyOut` from its own
+        network alone, with the gradient (``action`` ``[B, act_dim]``, ``preact`` ``[B, 1, act_dim]``),
+        and the joint action ``[B, N, act_dim]`` of the current actors without gradient (None when
+        the partners' actions come from the batch). The same values as ``policy(obs,
+        update=True)``, but no pass of the other N - 1 networks is differentiated."""
         x = self.actor_input(obs)
         joint = None
         if self.cfg.others_actions == "policy":
             with torch.no_grad():
                 joint = self.actor(x)
-        own, extras = split_preact(self.actor.group_forward(agent, x[:, agent], preact=self.wants_preact(True)))
-        return own, joint, extras
+        return agent_out(self.actor.group_forward(agent, x[:, agent], preact=self.wants_preact(True))), joint
 
-    def extra_actor_loss(self, extras: dict) -> tuple[torch.Tensor | float, dict]:
-        """What the actor loss adds to Eq. 8, and its logs. ``extras``: the policy's, plus ``q_pi``,
-        ``obs`` and ``agent`` (the agent stepped in a sequential update, else None)."""
+    def commander_term(self, out: PolicyOut, q_pi: torch.Tensor) -> tuple[torch.Tensor | float, dict]:
+        """What a commander adds to the actor update's backward pass, and its logs (FLE: Eq. 9's
+        beta * KL). None here."""
+        return 0.0, {}
+
+    def aux_loss(self, out: PolicyOut, obs: torch.Tensor, agent: int | None,
+                 current: torch.Tensor | None) -> tuple[torch.Tensor | float, dict]:
+        """Auxiliary loss components of the actor update beyond the paper's Eq. 8-9, and their
+        logs (FLE: the latent-usage term, ``mi_coef``). ``agent``: the agent stepped in a
+        sequential update, else None; ``current``: ``own_policy``'s joint action there."""
         return 0.0, {}
 
     def log_columns(self) -> list[str]:
@@ -204,14 +253,14 @@ class MADDPG(nn.Module):
         sampled, z_g = mu with ``latent='mean'``, z_g ~ N(0, I) with ``'prior'``)."""
         o = torch.as_tensor(obs, dtype=torch.float32, device=self.device)
         if not explore:
-            return self.policy(o, latent=latent)[0].cpu().numpy()
+            return self.policy(o, latent=latent).action.cpu().numpy()
         act, policy_act = self.explore(o)
         self.explore_stats.add(act - policy_act)
         return act
 
     def explore(self, obs: torch.Tensor) -> tuple[np.ndarray, np.ndarray]:
         """The action collected and the policy's own: OU noise added, clipped to the action box."""
-        act = self.policy(obs)[0].cpu().numpy()
+        act = self.policy(obs).action.cpu().numpy()
         return with_noise(act, self.noise), act
 
     def eval_actor(self, mode: EvalMode, n_envs: int, rng: np.random.Generator) -> Callable[[np.ndarray], np.ndarray]:
@@ -253,38 +302,48 @@ class MADDPG(nn.Module):
         return (rew - mean) / (std + 1e-8)
 
     def update(self, batch, reward_moments=None) -> dict[str, float]:
-        """One gradient update from ``batch`` (``batch_rows`` transitions)."""
+        """One gradient update from ``batch`` (``batch_rows`` transitions): all agents at once, or
+        with ``agent_updates: sequential`` one agent after the other (``fle.algos.sequential``)."""
         if self.cfg.agent_updates == "sequential":
-            return self.update_sequential(batch, reward_moments)
+            return update_sequential(self, batch, reward_moments)
         cfg = self.cfg
         reward = self.normalised_reward(batch.rew, reward_moments)
 
         # Critic, Eq. 7. The target is computed without gradient from the target networks.
         with torch.no_grad():
-            next_act, _ = self.policy(batch.next_obs, target=True)
+            next_act = self.policy(batch.next_obs, target=True).action
             q_next = self.q(self.critic_target, batch.next_obs, next_act)
         q = self.q(self.critic, batch.obs, batch.act)
         c = self.critic_step(q, q_next, reward, batch.done)
 
-        # Actor, Eq. 8 (FLE adds the commander's Eq. 9 through extra_actor_loss). The critic is
+        # Actor, Eq. 8 (FLE adds its commander's Eq. 9 through commander_term). The critic is
         # frozen so that this backward pass computes no critic weight gradients.
         self.critic.requires_grad_(False)
-        new_act, extras = self.policy(batch.obs, update=True)
+        out = self.policy(batch.obs, update=True)
         # The others' actions: the batch's, or their current policies' (detached: Q_i's gradient
         # reaches the policy through a_i only, either way)
-        partners = batch.act if cfg.others_actions == "batch" else new_act.detach()
-        q_pi = self.q_own(batch.obs, partners, new_act)
-        a = actor_loss(q_pi)
-        extra_loss, extra_logs = self.extra_actor_loss({**extras, "q_pi": q_pi, "obs": batch.obs, "agent": None})
+        partners = batch.act if cfg.others_actions == "batch" else out.action.detach()
+        q_pi = self.q_own(batch.obs, partners, out.action)
+        loss, actor_value, extra_logs = self.actor_objective(out, q_pi, batch.obs, None, None)
         self.actor_opt.zero_grad(set_to_none=True)
-        (a.loss + extra_loss + self.preact_loss(extras)).backward()
+        loss.backward()
         self.critic.requires_grad_(True)
         self.clip_actor()
         self.actor_opt.step()
 
         self.soft_updates()
-        return {"loss/critic": c.loss.item(), "loss/actor": a.loss.item(), "q/pred": c.q.mean().item(),
+        return {"loss/critic": c.loss.item(), "loss/actor": actor_value.item(), "q/pred": c.q.mean().item(),
                 "q/target": c.q_target.mean().item(), **{k: float(v) for k, v in extra_logs.items()}}
+
+    def actor_objective(self, out: PolicyOut, q_pi: torch.Tensor, obs: torch.Tensor, agent: int | None,
+                        current: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, dict]:
+        """The actor update's loss: Eq. 8 (``actor_loss``) plus the hooks' terms (``commander_term``,
+        ``aux_loss``) and the pre-tanh penalty; with Eq. 8's value and the hooks' logs. ``agent``
+        and ``current`` as for ``aux_loss``."""
+        a = actor_loss(q_pi)
+        commander, logs = self.commander_term(out, q_pi)
+        aux, aux_logs = self.aux_loss(out, obs, agent, current)
+        return a.loss + (commander + aux) + self.preact_loss(out), a.loss, {**logs, **aux_logs}
 
     def critic_step(self, q, q_next, reward, done):
         c = critic_loss(q, q_next, reward, done, self.cfg.gamma)
@@ -294,82 +353,13 @@ class MADDPG(nn.Module):
         self.critic_opt.step()
         return c
 
-    def preact_loss(self, extras: dict) -> torch.Tensor | float:
-        return preactivation_penalty(extras["preact"], self.cfg.preact_l2) if "preact" in extras else 0.0
+    def preact_loss(self, out: PolicyOut) -> torch.Tensor | float:
+        return preactivation_penalty(out.preact, self.cfg.preact_l2) if out.preact is not None else 0.0
 
     def soft_updates(self) -> None:
         """Eq. 10: soft target updates, after every optimiser step of the update."""
         soft_update(self.critic_target, self.critic, self.cfg.tau)
         soft_update(self.actor_target, self.actor, self.cfg.tau)
-
-    def update_sequential(self, batch, reward_moments=None) -> dict[str, float]:
-        """Agents stepped in turn (the authors' loop; Algorithm 1's "for agent i to N"): agent i's
-        actor update sees the actors 1..i-1 already stepped in this round. Each critic learns
-        from its own batch alone against fixed targets, so the N critic steps are one batched
-        step. Networks shared by the agents (FLE's commander, a shared pi_theta1, the latent
-        regressor) accumulate their gradient over the round and step once after it (Algorithm 1:
-        "Accumulate the gradient on z_g ... Update commander model with Eq. (9)")."""
-        cfg, n = self.cfg, self.n_agents
-        own = cfg.agent_batch == "own"
-        rows = batch.obs.shape[0] // n if own else batch.obs.shape[0]
-        reward = self.normalised_reward(batch.rew, reward_moments)
-        with torch.no_grad():
-            next_act, _ = self.policy(batch.next_obs, target=True)
-        if own:  # critic i on batch i: group-major inputs, one per critic
-            with torch.no_grad():
-                q_next = self.q_per_batch(self.critic_target, batch.next_obs, next_act)
-            q = self.q_per_batch(self.critic, batch.obs, batch.act)  # [B, N]
-            reward = torch.diagonal(reward.view(n, rows, n), dim1=0, dim2=2)  # agent i's reward in batch i
-            done = batch.done.view(n, rows).T
-        else:
-            with torch.no_grad():
-                q_next = self.q(self.critic_target, batch.next_obs, next_act)
-            q = self.q(self.critic, batch.obs, batch.act)
-            done = batch.done
-        c = self.critic_step(q, q_next, reward, done)
-
-        self.critic.requires_grad_(False)
-        per_agent = self.per_agent_nets()
-        mine = {id(net.flat) for net in per_agent}
-        shared = [p for g in self.actor_opt.param_groups for p in g["params"] if id(p) not in mine]
-        shared_grad = [torch.zeros_like(p) for p in shared]
-        eye = self.eye.view(n, 1, n, 1)
-        actor_losses, logs = [], {}
-        for i in range(n):
-            part = slice(i * rows, (i + 1) * rows) if own else slice(None)
-            obs = batch.obs[part]
-            own_act, current, extras = self.own_policy(obs, i)
-            partners = batch.act[part] if cfg.others_actions == "batch" else current
-            joint_act = partners + eye[i] * (own_act.unsqueeze(1) - partners)  # a_i from actor i, with its gradient
-            q_pi = self.q_one(i, obs, joint_act)  # [B, 1]: Q_i only
-            a = actor_loss(q_pi)
-            extra_loss, extra_logs = self.extra_actor_loss({**extras, "q_pi": q_pi, "obs": obs, "agent": i})
-            self.actor_opt.zero_grad(set_to_none=True)
-            (a.loss + extra_loss + self.preact_loss(extras)).backward()
-            for p, acc in zip(shared, shared_grad):
-                if p.grad is not None:
-                    acc += p.grad
-                    p.grad = None  # stepped after the round
-            self.clip_actor_nets(per_agent)
-            step_one_group(self.actor_opt, per_agent, i)
-            actor_losses.append(a.loss.item())
-            for k, v in extra_logs.items():
-                logs.setdefault(k, []).append(float(v))
-        for net in per_agent:  # each agent's own Adam step count: one per round
-            if "step" in self.actor_opt.state[net.flat]:
-                self.actor_opt.state[net.flat]["step"] += 1
-            net.flat.grad = None
-        if shared:
-            for p, acc in zip(shared, shared_grad):
-                p.grad = acc / n  # Eq. 9's average over the agents' evaluations
-            self.clip_shared()
-            self.actor_opt.step()  # only the shared networks hold a gradient now
-        self.critic.requires_grad_(True)
-
-        self.soft_updates()
-        return {"loss/critic": c.loss.item(), "loss/actor": float(np.sum(actor_losses)),
-                "q/pred": c.q.mean().item(), "q/target": c.q_target.mean().item(),
-                **{k: float(np.mean(v)) for k, v in logs.items()}}
 
     def per_agent_nets(self) -> list[GroupedMLP]:
         """The actor's networks with one group of weights per agent (the rest of the actor
@@ -411,9 +401,11 @@ class MADDPG(nn.Module):
 
     def shared_modules(self) -> list[nn.Module]:
         """Networks of the actor optimiser that all agents share (none in MADDPG; a shared actor
-        is one group, and with one group clipping it alone is its global norm)."""
+        is one group, and with one group clipping it alone is its global norm), the auxiliary
+        losses' last."""
         mine = {id(m) for m in self.per_agent_nets()}
-        return [m for m in self.actor.modules() if isinstance(m, GroupedMLP) and id(m) not in mine]
+        return [*(m for m in self.actor.modules() if isinstance(m, GroupedMLP) and id(m) not in mine),
+                *self.aux_modules]
 
     # -- state --------------------------------------------------------------------------------
     def full_state(self) -> dict:
@@ -427,58 +419,13 @@ class MADDPG(nn.Module):
         self.reward_std.load_state_dict(s["reward_std"])
 
 
-def split_preact(out) -> tuple[torch.Tensor, dict]:
-    """One agent's ``group_forward`` result (with ``preact``, a pair) -> its action ``[B, act_dim]``
-    and the extras of the actor loss (``preact`` as ``[B, 1, act_dim]``, agent i's slice of the
-    joint pass's)."""
+def agent_out(out) -> PolicyOut:
+    """One agent's ``group_forward`` result (with ``preact``, a pair) -> its :class:`PolicyOut`:
+    action ``[B, act_dim]``, and ``preact`` as ``[B, 1, act_dim]``, agent i's slice of the joint
+    pass's."""
     if isinstance(out, tuple):
-        return out[0], {"preact": out[1].unsqueeze(1)}
-    return out, {}
-
-
-def step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: int) -> None:
-    """``opt.step()`` that changes group ``g`` of ``nets`` only: the other groups keep their
-    weights, their Adam moments and the step count, as if every agent had an optimiser of its
-    own (the authors' code); the caller adds one to the step count after its round of N steps.
-    Adam is elementwise, so its own kernel run on group g's slices (each a contiguous view of a
-    network's flat tensors) is exactly the full step restricted to them. The first step, before
-    Adam has made its state, steps everything and restores all but group g."""
-    if any("step" not in opt.state[net.flat] for net in nets):
-        first_step_one_group(opt, nets, g)
-        return
-    for net in nets:
-        if net.flat.grad is None:
-            continue
-        hp = next(group for group in opt.param_groups if any(p is net.flat for p in group["params"]))
-        state = opt.state[net.flat]
-        slices = lambda t: [v[g] for part in net.split(t) for v in part]  # noqa: E731
-        params = slices(net.flat.data)
-        adam(params, slices(net.flat.grad), slices(state["exp_avg"]), slices(state["exp_avg_sq"]), [],
-             [state["step"].clone() for _ in params], fused=hp["fused"], foreach=hp["foreach"],
-             amsgrad=hp["amsgrad"], beta1=hp["betas"][0], beta2=hp["betas"][1], lr=hp["lr"],
-             weight_decay=hp["weight_decay"], eps=hp["eps"], maximize=hp["maximize"],
-             decoupled_weight_decay=hp.get("decoupled_weight_decay", False))
-
-
-def first_step_one_group(opt: torch.optim.Optimizer, nets: list[GroupedMLP], g: int) -> None:
-    saved = []
-    for net in nets:
-        state = opt.state[net.flat]
-        saved.append({"flat": net.flat.detach().clone(), **{k: v.clone() for k, v in state.items()}})
-    opt.step()
-    for net, old in zip(nets, saved):
-        state = opt.state[net.flat]
-        for key, now in (("flat", net.flat.data), ("exp_avg", state.get("exp_avg")),
-                         ("exp_avg_sq", state.get("exp_avg_sq"))):
-            if now is None:
-                continue
-            before = old.get(key, torch.zeros_like(now))  # Adam starts its moments at 0
-            views = lambda t: [v for part in net.split(t) for v in part]  # noqa: E731
-            for src, dst in zip(views(now), views(before)):
-                dst[g] = src[g]  # group g takes the step's result
-            now.copy_(before)
-        if "step" in state:
-            state["step"].copy_(old.get("step", torch.zeros_like(state["step"])))
+        return PolicyOut(out[0], out[1].unsqueeze(1))
+    return PolicyOut(out)
 
 
 class PSDDPG(MADDPG):

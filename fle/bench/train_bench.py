@@ -263,16 +263,15 @@ def full_pass_reference(learner):
     """Item 7's reference: ``learner`` stepping agent i in turn through the full joint pass (every
     agent's network in the graph; the gradient still reaches agent i's alone)."""
     def own_policy(obs, agent):
-        act, extras = learner.policy(obs, update=True)
-        if "preact" in extras:
-            extras["preact"] = extras["preact"][:, agent:agent + 1]
-        return act[:, agent], act.detach(), extras
+        out = learner.policy(obs, update=True)
+        preact = out.preact[:, agent:agent + 1] if out.preact is not None else None
+        return out._replace(action=out.action[:, agent], preact=preact), out.action.detach()
     learner.own_policy = own_policy
     return learner
 
 
 def sequential_cost(seconds: float) -> dict:
-    from fle.algos import maddpg
+    from fle.algos import sequential
 
     sizes = {"actor_hidden": [64, 64], "critic_hidden": [64, 64], "batch_size": 128}  # configs/latent_study.yaml
     over = {"others_actions": "policy", "mi_coef": 1.0}
@@ -288,12 +287,12 @@ def sequential_cost(seconds: float) -> dict:
         one, per_agent = random_batch(n, sizes["batch_size"]), random_batch(n, n * sizes["batch_size"])
 
         def reference_step():
-            fast = maddpg.step_one_group
-            maddpg.step_one_group = maddpg.first_step_one_group  # whole step, then restore
+            fast = sequential.step_one_group
+            sequential.step_one_group = sequential.first_step_one_group  # whole step, then restore
             try:
                 ref.update(per_agent)
             finally:
-                maddpg.step_one_group = fast
+                sequential.step_one_group = fast
 
         rates = interleaved_rates({"joint": (lambda: joint.update(one), 1),
                                    "sequential": (lambda: seq.update(per_agent), 1),

@@ -1,8 +1,9 @@
 """The agent-by-agent update's reference: every network after three sequential updates, for the
 algorithms that support it, with every setting that touches a step turned on.
 
-``tests/data/sequential_reference.json`` was written by this script with main's code at 7c91632,
-where the sequential update was ``MADDPG.update_sequential`` (Adam stepped on group i's slices
+``tests/data/sequential_reference.json`` was written by this script with main's code (the
+package as at 4f0ac1e; main's later commits up to 2104123 touched no code), where the
+sequential update was ``MADDPG.update_sequential`` (Adam stepped on group i's slices
 through torch's functional ``adam``)::
 
     PYTHONPATH=<main's checkout> python tests/sequential_reference.py --write tests/data/sequential_reference.json

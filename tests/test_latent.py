@@ -556,11 +556,11 @@ def test_sequential_update_equals_the_first_written_one(algo, monkeypatch):
 @pytest.mark.parametrize("case", ["maddpg", "iddpg", "fle", "fle_shared_batch", "fle_indep"])
 def test_sequential_update_equals_the_one_it_replaced(case):
     """The agent-by-agent update (``fle.algos.sequential``) against the one it replaced
-    (``MADDPG.update_sequential`` of 7c91632, Adam on group i's slices through torch's private
+    (``MADDPG.update_sequential`` as at 4f0ac1e, Adam on group i's slices through torch's private
     functional ``adam``): every trained network after three updates equals what that code wrote to
     tests/data/sequential_reference.json (tests/sequential_reference.py says how). Bit for bit
     on the machine that wrote it; the tolerance is for other machines' kernels, far below what a
-    changed step gives (a step count off by one moves weights by ~1e-3)."""
+    changed step gives (scripts/mutants.py's ``sequential.*`` mutants)."""
     from pathlib import Path
 
     import sequential_reference

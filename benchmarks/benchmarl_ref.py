@@ -67,6 +67,7 @@ BENCHMARL_REQUIREMENTS: tuple[str, ...] = (
     "torchrl==0.11.1",
     "tensordict==0.11.0",
     "pettingzoo[sisl]==1.27.*",
+    "vmas==1.5.2",  # the VMAS tasks of learn_benchmarl.py
 )
 
 N_WALKERS = 2

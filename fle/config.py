@@ -113,6 +113,12 @@ class Config:
     ou_corr: float = F(0.0, "Correlation of the baselines' OU noise across agents: each agent's noise is "
                        "sqrt(1 - ou_corr) of its own process plus sqrt(ou_corr) of one the team shares; 0 independent "
                        "(paper), 1 one process broadcast to every agent.", min=0.0, max=1.0)
+    ou_sigma_end: float | None = F(None, "The baselines' noise scale anneals linearly from ou_sigma to this over "
+                                   "ou_anneal_steps env steps, then stays (BenchMARL's MADDPG: 0.8 to 0.01, with "
+                                   "ou_theta 1, which makes the OU process white Gaussian noise); null: constant "
+                                   "(paper).", min=0.0)
+    ou_anneal_steps: int = F(0, "Env steps over which ou_sigma anneals to ou_sigma_end; 0: a third of `steps` "
+                             "(BenchMARL's default).", min=0)
     replay_float16: bool = F(False, "Store observations as float16 in the replay buffer (halves its memory).")
 
     # -- evaluation, logging, checkpoints ------------------------------------------------------
@@ -175,7 +181,7 @@ RECIPES: dict[str, dict[str, Any]] = {
 LATENT_FIELDS = frozenset({"commander_hidden", "commander_lr", "latent_dim", "local_latent_dim",
                            "local_latent_hidden", "beta", "mi_coef", "latent_corr", "latent_hold",
                            "share_local_latent", "latent_skip", "eval_latent"})
-NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr"})
+NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr", "ou_sigma_end", "ou_anneal_steps"})
 
 # A setting of files written before recipes: true gave fle's extensions to the fields no layer
 # set, false the fields' own; read as the recipe that does the same (fle.runs.run_settings).

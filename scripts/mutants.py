@@ -133,7 +133,9 @@ MUTANTS = [
     m("noise.ou_never_reset", "OUNoise.reset does nothing", "fle/algos/exploration.py",
       "self.x[mask] = 0.0", "pass", LOOP, "-k", "ou_noise"),
     m("noise.ou_random_walk", "OU noise without mean reversion", "fle/algos/exploration.py",
-      "self.x += -self.theta * self.x + self.sigma", "self.x += self.sigma", LOOP, "-k", "ou_noise"),
+      "self.x += -self.theta * self.x + sigma", "self.x += sigma", LOOP, "-k", "ou_noise"),
+    m("noise.anneal_frozen", "the annealed noise scale never moves", "fle/algos/exploration.py",
+      "self.steps += self.x.shape[0]", "pass", LOOP, "-k", "ou_noise"),
     # -- the loop --------------------------------------------------------------------------
     m("loop.term_trunc_merged", "terminations and truncations merged before the buffer", "fle/training.py",
       "self.buffer.add(obs, act, res.reward, res.terminated, res.truncated, res.final_obs)",

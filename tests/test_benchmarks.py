@@ -109,7 +109,7 @@ def test_the_reference_env_benchmark_refuses_bad_flags_in_one_line(argv, message
 def test_the_benchmark_scripts_start_from_their_folder():
     """Run as the README says (``python benchmarks/<name>.py``), from anywhere: --help needs no
     reference environment."""
-    for name in ("waterworld_pz125", "train_benchmarl"):
+    for name in ("waterworld_pz125", "train_benchmarl", "learn_benchmarl"):
         r = subprocess.run([sys.executable, str(BENCHMARKS / f"{name}.py"), "--help"], capture_output=True,
                            text=True, timeout=120, cwd=ROOT / "tests")
         assert r.returncode == 0 and "usage:" in r.stdout, r.stderr
@@ -128,3 +128,46 @@ def test_bench_train_points_item_2_to_the_benchmarks_folder(capsys):
     assert main(["bench", "train", "--items", "2"]) == 2
     err = capsys.readouterr().err
     assert "benchmarks/train_benchmarl.py" in err and err.count("\n") == 1
+
+
+def test_learning_side_by_side_matches_benchmarls_schedule(monkeypatch):
+    from fle.config import build_config
+
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    task = {"max_steps": 100, "n_agents": 4, "random_package_pos_on_line": True, "package_mass": 5}
+    cfg = build_config(learn.matched_config("balance", 4, 120_000, 60_000, task))
+    # 6,000 frames collected, then 1,000 updates of 128: BenchMARL's off-policy iteration
+    assert cfg.n_envs * cfg.update_every == 6000 and cfg.updates_per_round == 1000 and cfg.batch_size == 128
+    assert (cfg.ou_theta, cfg.ou_sigma, cfg.ou_sigma_end, cfg.ou_anneal_steps) == (1.0, 0.8, 0.01, 40_000)
+    assert cfg.env_settings == {"max_steps": 100, "random_package_pos_on_line": True, "package_mass": 5}
+    assert (cfg.gamma, cfg.tau, cfg.actor_lr, cfg.critic_lr, cfg.reward_norm) == (0.99, 0.005, 5e-5, 5e-5, False)
+
+
+def test_learning_side_by_side_refuses_a_budget_off_benchmarls_batches(capsys, monkeypatch):
+    refenv, learn = benchmark("refenv", monkeypatch), benchmark("learn_benchmarl", monkeypatch)
+    assert refenv.run(learn.main, ["run", "--task", "balance", "--frames", "10000", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --frames (10000)") and err.count("\n") == 1
+
+
+def test_learning_side_by_side_report_reads_both_sides(tmp_path, monkeypatch):
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    (tmp_path / "plan.json").write_text(json.dumps({"task": "balance", "agents": 4, "seeds": [0, 1],
+                                                    "not_matched": [["x", "a", "b"]]}))
+    (tmp_path / "benchmarl").mkdir()
+    for seed, final in ((0, -4.0), (1, 2.0)):
+        evals = [{"frames": 6000, "return_mean": -9.0}, {"frames": 12000, "return_mean": final}]
+        (tmp_path / "benchmarl" / f"s{seed}.json").write_text(json.dumps(
+            {"complete": True, "evals": evals, "frames_per_s": 100.0 + seed}))
+        run = tmp_path / "fle" / f"s{seed}"
+        run.mkdir(parents=True)
+        (run / "run.json").write_text(json.dumps({"status": "complete"}))
+        (run / "metrics.csv").write_text("env_steps,wall_s,eval/return_mean\n6000,30,nan\n"
+                                         f"12000,{40 + 20 * seed},{final + 3}\n")
+    assert learn.main(["report", str(tmp_path)]) == 0
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["sides"]["BenchMARL"]["final_mean_se"] == [-1.0, 3.0]
+    assert s["sides"]["fle"]["final_mean_se"] == [2.0, 3.0]
+    assert s["sides"]["fle"]["frames_per_s"] == [300.0, 200.0]
+    assert s["frames_per_s_ratio"] == pytest.approx(250.0 / 100.5)
+    assert (tmp_path / "curves.png").stat().st_size > 0 and "Welch p" in (tmp_path / "report.md").read_text()

@@ -161,6 +161,40 @@ def test_baselines_act_with_ou_noise_reset_at_each_episode_end(monkeypatch, algo
     assert abs(across[:, 1].mean()) < 0.1  # from x = 0: the reset process starts at the origin
 
 
+def test_annealed_ou_noise_is_white_at_theta_one_and_shrinks_linearly(monkeypatch):
+    # BenchMARL's MADDPG exploration: sigma * N(0, 1), sigma from sigma_0 to 0.01 over a third of the
+    # run (BenchMARL starts at 0.8; 0.3 here keeps clipping at the action box rare)
+    steps = 600
+    loop, env = make_loop(monkeypatch, "maddpg", steps=steps, ou_theta=1.0, ou_sigma=0.3, ou_sigma_end=0.01,
+                          ou_anneal_steps=0)
+    policy, sent = run(loop, env, steps // E)
+    noise, free = sent - policy, np.abs(sent) < 1.0
+    # no memory: consecutive draws are uncorrelated (OU at theta 1)
+    ok = free[:-1] & free[1:]
+    assert abs(np.corrcoef(noise[:-1][ok], noise[1:][ok])[0, 1]) < 0.1
+    # sigma before iteration t: 0.3 + (0.01 - 0.3) * min(E t / (steps / 3), 1); each iteration is E env steps
+    t = np.arange(steps // E)
+    sigma = 0.3 + (0.01 - 0.3) * np.minimum(E * t / (steps // 3), 1.0)
+    early, late = t < 20, t >= steps // (3 * E)
+    scaled = noise / sigma[:, None, None, None]
+    assert free[early].mean() > 0.98
+    assert abs(scaled[early].std() - 1.0) < 0.12
+    mid = np.abs(E * t - steps / 6) <= 30  # half way down the ramp: sigma about 0.155
+    assert abs(scaled[mid].std() - 1.0) < 0.15
+    assert abs(scaled[late].std() - 1.0) < 0.1  # sigma 0.01: nothing clipped
+    assert np.abs(noise[late]).max() < 0.06
+    # a checkpoint keeps the annealing's clock
+    restored = loop.learner.make_noise(E, np.random.default_rng(0))
+    restored.load_state_dict(loop.learner.noise.state_dict())
+    assert restored.sigma == pytest.approx(0.01) and restored.steps == steps
+
+
+def test_constant_ou_noise_without_sigma_end(monkeypatch):
+    loop, env = make_loop(monkeypatch, "maddpg", steps=100)
+    run(loop, env, 50)
+    assert loop.learner.noise.sigma == loop.cfg.ou_sigma  # the paper's noise does not anneal
+
+
 @pytest.mark.parametrize("algo", ["fle", "fle_indep"])
 def test_fle_acts_without_action_noise(monkeypatch, algo):
     loop, env = make_loop(monkeypatch, algo)

@@ -22,19 +22,35 @@ class OUNoise:
     seen by all agents. Each agent's noise is then the same OU process as without sharing (a sum of
     independent OU processes with one theta is one, its variances adding up) and two agents'
     noises correlate by ``corr``; 1 broadcasts one process to the whole team. Agents share an action
-    space here (``[n_envs, N, act_dim]``), so component k means the same for every agent."""
+    space here (``[n_envs, N, act_dim]``), so component k means the same for every agent.
 
-    def __init__(self, shape, theta: float, sigma: float, rng: np.random.Generator, corr: float = 0.0):
-        self.theta, self.sigma, self.rng, self.corr = theta, sigma, rng, corr
+    ``sigma_end`` (``ou_sigma_end``) anneals sigma linearly to it over ``anneal_steps`` env steps
+    (each ``sample`` is one step of every copy, ``shape[0]`` env steps), as BenchMARL's MADDPG
+    anneals its Gaussian noise; with theta = 1 the process is that white noise, sigma * N(0, 1)."""
+
+    def __init__(self, shape, theta: float, sigma: float, rng: np.random.Generator, corr: float = 0.0,
+                 sigma_end: float | None = None, anneal_steps: int = 0):
+        self.theta, self.sigma0, self.rng, self.corr = theta, sigma, rng, corr
+        self.sigma_end, self.anneal_steps = sigma_end, anneal_steps
+        self.steps = 0  # env steps sampled so far (the annealing's clock)
         self.x = np.zeros(shape, np.float32)
         # drawn only when shared, so that ou_corr = 0 keeps the generator's stream as it was
         self.shared = np.zeros((shape[0], 1, shape[2]), np.float32) if corr > 0 else None
 
+    @property
+    def sigma(self) -> float:
+        if self.sigma_end is None:
+            return self.sigma0
+        done = min(self.steps / self.anneal_steps, 1.0) if self.anneal_steps > 0 else 1.0
+        return self.sigma0 + (self.sigma_end - self.sigma0) * done
+
     def sample(self) -> np.ndarray:
-        self.x += -self.theta * self.x + self.sigma * self.rng.standard_normal(self.x.shape, np.float32)
+        sigma = self.sigma
+        self.steps += self.x.shape[0]
+        self.x += -self.theta * self.x + sigma * self.rng.standard_normal(self.x.shape, np.float32)
         if self.shared is None:
             return self.x
-        self.shared += -self.theta * self.shared + self.sigma * self.rng.standard_normal(self.shared.shape, np.float32)
+        self.shared += -self.theta * self.shared + sigma * self.rng.standard_normal(self.shared.shape, np.float32)
         return np.float32(math.sqrt(1.0 - self.corr)) * self.x + np.float32(math.sqrt(self.corr)) * self.shared
 
     def reset(self, mask: np.ndarray) -> None:
@@ -44,10 +60,11 @@ class OUNoise:
 
     def state_dict(self) -> dict:
         shared = {"shared": torch.from_numpy(self.shared.copy())} if self.shared is not None else {}
-        return {"x": torch.from_numpy(self.x.copy()), **shared}
+        return {"x": torch.from_numpy(self.x.copy()), "steps": self.steps, **shared}
 
     def load_state_dict(self, s: dict) -> None:
         self.x[...] = s["x"].numpy()
+        self.steps = int(s.get("steps", 0))  # a checkpoint from before annealing: constant sigma
         if self.shared is not None:
             self.shared[...] = s["shared"].numpy()
 

@@ -243,8 +243,9 @@ class MADDPG(nn.Module):
         self.noise = self.make_noise(n_envs, rng)
 
     def make_noise(self, n_envs: int, rng: np.random.Generator) -> OUNoise:
-        return OUNoise((n_envs, self.n_agents, self.act_dim), self.cfg.ou_theta, self.cfg.ou_sigma, rng,
-                       corr=self.cfg.ou_corr)
+        c = self.cfg
+        return OUNoise((n_envs, self.n_agents, self.act_dim), c.ou_theta, c.ou_sigma, rng, corr=c.ou_corr,
+                       sigma_end=c.ou_sigma_end, anneal_steps=c.ou_anneal_steps or c.steps // 3)
 
     @torch.no_grad()
     def act(self, obs: np.ndarray, explore: bool = False, latent: str | None = "sample") -> np.ndarray:
@@ -270,6 +271,8 @@ class MADDPG(nn.Module):
         if not mode.noise:
             return lambda obs: self.act(obs, latent=mode.latent)
         noise = self.make_noise(n_envs, rng)
+        if self.noise is not None:  # an annealed noise plays at the scale training has reached
+            noise.sigma0, noise.sigma_end = self.noise.sigma, None
         return lambda obs: with_noise(self.act(obs, latent=mode.latent), noise)
 
     def observe(self, reward: np.ndarray, done: np.ndarray) -> None:

@@ -1,0 +1,248 @@
+"""Learning side by side: BenchMARL's MADDPG and ours on the same VMAS task, the same frames and,
+as far as the two expose them, the same settings (issue 29). Returns against frames, not speed
+alone.
+
+    python benchmarks/learn_benchmarl.py run --task balance --frames 1200000 --seeds 0 1 2 --out DIR
+    python benchmarks/learn_benchmarl.py report DIR
+
+``run`` trains, seed by seed, BenchMARL (in its own environment, ``benchmarl_learn_worker.py``)
+and then ours (``fle train`` in this one, a normal run folder) and skips what ``DIR`` already
+holds complete, so an interrupted run is continued by the same command. ``report`` overlays the
+two learning curves (team evaluation return against frames, mean ± s.e. over seeds) and tabulates
+the final evaluations and frames per second (``DIR/report.md``, ``curves.png``, ``summary.json``).
+
+Our side's settings are derived from what BenchMARL resolved for the task (``matched_config``);
+``NOT_MATCHED`` lists what differs and cannot be set on one side or the other.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import yaml
+
+import benchmarl_ref
+import refenv
+from refenv import BenchError
+
+from fle.fields import ArgParser, ConfigError, bounded
+
+WORKER = Path(__file__).resolve().with_name("benchmarl_learn_worker.py")
+FRAMES_PER_BATCH = 6000  # BenchMARL's off_policy_collected_frames_per_batch (its yaml default)
+
+NOT_MATCHED = (
+    ("actor loss", "BenchMARL (torchrl's DDPGLoss on the group): -mean_i Q_i(s, pi_1(o_1)..pi_N(o_N)), every "
+     "agent's action from its current policy and the gradient of every Q_i reaching every actor",
+     "ours (MADDPG, Eq. 2 of Lowe et al.): actor i maximises Q_i with the other agents' actions from the batch"),
+    ("target action", "BenchMARL: the online actor's action at the next state (DDPGLoss delay_actor=False), "
+     "the target critic", "ours: the target actor's, the target critic"),
+    ("Adam eps", "BenchMARL: 1e-6", "ours: torch's default, 1e-8"),
+    ("noise schedule", "BenchMARL: sigma steps down once per collected batch (6,000 frames)",
+     "ours: sigma steps down at every env step, on the same line"),
+    ("initialisation", "BenchMARL: torchrl's MultiAgentMLP (torch's default Linear init, per agent)",
+     "ours: init=torch, the same distribution, other draws"),
+)
+
+
+def benchmarl_task_config(task: str) -> dict:
+    """BenchMARL's yaml for ``vmas/<task>`` (max_steps and the scenario's keyword arguments)."""
+    py = benchmarl_ref.ensure_benchmarl_venv()
+    r = subprocess.run([str(py), str(WORKER), "task-config", task], capture_output=True, text=True,
+                       env=refenv.isolated_env(), cwd=WORKER.parent)
+    if r.returncode != 0:
+        raise BenchError(f"BenchMARL's task config for {task!r}: {refenv.last_error_line(r.stderr or r.stdout)}")
+    return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def matched_config(task: str, agents: int, frames: int, eval_interval: int, task_config: dict) -> dict:
+    """Our settings for BenchMARL 1.5.2's MADDPG defaults (experiment, algorithm and MLP yaml)
+    on ``vmas:<task>``: the same frames, networks, optimiser, discount, target rate, clipping,
+    exploration, replay, update schedule and horizon."""
+    env_settings = {k: v for k, v in task_config.items() if k != "n_agents"}
+    return {
+        "env": f"vmas:{task}", "agents": agents, "algo": "maddpg", "recipe": "text", "device": "cpu",
+        "steps": frames,
+        # off_policy_n_envs_per_worker 10; 6,000 frames collected (600 steps of the 10 copies), then
+        # off_policy_n_optimizer_steps 1000 updates of off_policy_train_batch_size 128
+        "n_envs": 10, "update_every": FRAMES_PER_BATCH // 10, "updates_per_round": 1000, "batch_size": 128,
+        "learning_starts": FRAMES_PER_BATCH, "buffer_size": 1_000_000,  # off_policy_memory_size
+        # MlpConfig: num_cells [256, 256], Tanh; the critic takes the same config
+        "actor_hidden": [256, 256], "critic_hidden": [256, 256], "activation": "tanh", "init": "torch",
+        "actor_lr": 5e-5, "critic_lr": 5e-5,                      # lr (one for every loss)
+        "gamma": 0.99, "tau": 0.005,                             # gamma, polyak_tau
+        "grad_clip": 5.0, "grad_clip_scope": "global",           # clip_grad_norm with clip_grad_val 5, per loss
+        "reward_norm": False,                                     # BenchMARL does not normalise rewards
+        # AdditiveGaussianModule: sigma * N(0, 1), sigma 0.8 -> 0.01 over a third of the frames
+        "ou_theta": 1.0, "ou_sigma": 0.8, "ou_sigma_end": 0.01, "ou_anneal_steps": frames // 3,
+        "eval_every": eval_interval, "eval_episodes": 10, "eval_modes": "primary",  # deterministic actions
+        "log_every": FRAMES_PER_BATCH, "checkpoint_every": frames, "torch_threads": 1,
+        "env_settings": env_settings,  # max_steps and the scenario's arguments, as BenchMARL's yaml
+    }
+
+
+def _run_benchmarl(out: Path, task: str, agents: int, frames: int, eval_interval: int, seed: int, threads: int) -> None:
+    py = benchmarl_ref.ensure_benchmarl_venv()
+    settings = {"task": task, "n_agents": agents, "frames": frames, "eval_interval": eval_interval,
+                "eval_episodes": 10, "seed": seed, "threads": threads, "share_params": False, "out": str(out)}
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="benchmarl-learn-") as cwd:
+        env = {**refenv.isolated_env(), "TQDM_DISABLE": "1"}
+        r = subprocess.run([str(py), str(WORKER), "learn", json.dumps(settings)], capture_output=True, text=True,
+                           cwd=cwd, env=env)
+    if r.returncode != 0:
+        raise BenchError(f"BenchMARL's run (seed {seed}) exited {r.returncode}: {refenv.last_error_line(r.stderr)}")
+
+
+def _complete_benchmarl(path: Path) -> bool:
+    try:
+        return bool(json.loads(path.read_text()).get("complete"))
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
+def _complete_ours(run: Path) -> bool:
+    try:
+        return json.loads((run / "run.json").read_text()).get("status") == "complete"
+    except (OSError, json.JSONDecodeError):
+        return False
+
+
+def cmd_run(args) -> int:
+    if args.frames % FRAMES_PER_BATCH or args.eval_interval % FRAMES_PER_BATCH:
+        raise ConfigError(f"--frames ({args.frames}) and --eval-interval ({args.eval_interval}) must be multiples "
+                          f"of BenchMARL's {FRAMES_PER_BATCH} frames per collected batch")
+    out = Path(args.out)
+    task_config = benchmarl_task_config(args.task)
+    agents = args.agents or int(task_config["n_agents"])
+    config = matched_config(args.task, agents, args.frames, args.eval_interval, task_config)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "fle_config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
+    (out / "plan.json").write_text(json.dumps({"task": args.task, "agents": agents, "frames": args.frames,
+                                               "eval_interval": args.eval_interval, "seeds": args.seeds,
+                                               "benchmarl_task_config": task_config,
+                                               "not_matched": NOT_MATCHED}, indent=1))
+    for seed in args.seeds:
+        theirs = out / "benchmarl" / f"s{seed}.json"
+        if args.side in ("both", "benchmarl") and not _complete_benchmarl(theirs):
+            print(f"BenchMARL, seed {seed} ...", file=sys.stderr, flush=True)
+            _run_benchmarl(theirs, args.task, agents, args.frames, args.eval_interval, seed, args.threads)
+        ours = out / "fle" / f"s{seed}"
+        if args.side in ("both", "fle") and not _complete_ours(ours):
+            print(f"fle, seed {seed} ...", file=sys.stderr, flush=True)
+            cmd = [sys.executable, "-m", "fle", "train", "--config", str(out / "fle_config.yaml"), "--seed", str(seed),
+                   "--out", str(ours), "--no-progress", "--overwrite"]
+            r = subprocess.run(cmd, capture_output=True, text=True)
+            if r.returncode != 0:
+                raise BenchError(f"fle train (seed {seed}) exited {r.returncode}: {refenv.last_error_line(r.stderr)}")
+    return 0
+
+
+def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
+    import csv
+
+    points, wall, steps = [], None, None
+    with open(run / "metrics.csv", newline="") as f:
+        for row in csv.DictReader(f):
+            steps, wall = int(row["env_steps"]), float(row["wall_s"])
+            value = row.get("eval/return_mean", "")
+            if value not in ("", "nan"):
+                points.append((steps, float(value)))
+    return points, (steps / wall if wall else None)
+
+
+def _mean_se(values: list[float]) -> tuple[float, float]:
+    n = len(values)
+    mean = sum(values) / n
+    return mean, (math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1) / n) if n > 1 else math.nan)
+
+
+def cmd_report(args) -> int:
+    from fle.analysis.plots import pyplot
+    from fle.analysis.stats import mann_whitney, welch
+
+    out = Path(args.dir)
+    plan = json.loads((out / "plan.json").read_text())
+    sides: dict[str, dict[int, tuple[list, float | None]]] = {"BenchMARL": {}, "fle": {}}
+    for seed in plan["seeds"]:
+        theirs = out / "benchmarl" / f"s{seed}.json"
+        if _complete_benchmarl(theirs):
+            rec = json.loads(theirs.read_text())
+            sides["BenchMARL"][seed] = ([(e["frames"], e["return_mean"]) for e in rec["evals"]], rec["frames_per_s"])
+        if _complete_ours(out / "fle" / f"s{seed}"):
+            sides["fle"][seed] = _ours_curve(out / "fle" / f"s{seed}")
+    if not any(sides.values()):
+        raise ConfigError(f"{out} holds no complete run of either side")
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4))
+    summary = {"plan": plan, "sides": {}}
+    for name, runs in sides.items():
+        if not runs:
+            continue
+        frames = sorted(set.intersection(*(set(f for f, _ in pts) for pts, _ in runs.values())))
+        curve = [_mean_se([dict(pts)[f] for pts, _ in runs.values()]) for f in frames]
+        m = [c[0] for c in curve]
+        s = [0.0 if math.isnan(c[1]) else c[1] for c in curve]
+        ax.plot(frames, m, label=f"{name} MADDPG ({len(runs)} seeds)")
+        ax.fill_between(frames, [a - b for a, b in zip(m, s)], [a + b for a, b in zip(m, s)], alpha=0.25)
+        finals = [pts[-1][1] for pts, _ in runs.values()]
+        fps = [r for _, r in runs.values() if r]
+        summary["sides"][name] = {"seeds": sorted(runs), "final": finals, "final_mean_se": _mean_se(finals),
+                                  "final_frames": [pts[-1][0] for pts, _ in runs.values()],
+                                  "frames_per_s": fps, "frames_per_s_mean": sum(fps) / len(fps) if fps else None}
+    ax.set_xlabel("frames (env steps over all copies)")
+    ax.set_ylabel("evaluation return (team, 10 episodes)")
+    ax.set_title(f"vmas:{plan['task']}, N = {plan['agents']}: MADDPG, BenchMARL's settings")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out / "curves.png", dpi=120)
+    rows = ["| side | seeds | final evaluation (mean ± s.e.) | per seed | frames/s (whole run) |", "| --- | --- | --- | --- | --- |"]
+    for name, s in summary["sides"].items():
+        m, e = s["final_mean_se"]
+        rows.append(f"| {name} | {len(s['seeds'])} | {m:.2f} ± {e:.2f} | {', '.join(f'{v:.2f}' for v in s['final'])} | "
+                    f"{s['frames_per_s_mean']:.0f} |")
+    if len(summary["sides"]) == 2 and all(len(s["final"]) >= 2 for s in summary["sides"].values()):
+        a, b = summary["sides"]["fle"]["final"], summary["sides"]["BenchMARL"]["final"]
+        _, _, p_w = welch(a, b)
+        _, p_mw = mann_whitney(a, b)
+        summary["welch_p"], summary["mann_whitney_p"] = p_w, p_mw
+        ratio = summary["sides"]["fle"]["frames_per_s_mean"] / summary["sides"]["BenchMARL"]["frames_per_s_mean"]
+        summary["frames_per_s_ratio"] = ratio
+        rows += ["", f"fle − BenchMARL, final evaluation: Welch p = {p_w:.3g}, Mann-Whitney p = {p_mw:.3g} (two-sided); "
+                 f"frames per second, fle / BenchMARL: {ratio:.2f}x."]
+    rows += ["", "Not matched:", ""] + [f"- {what}: {a}; {b}." for what, a, b in plan["not_matched"]]
+    (out / "report.md").write_text("\n".join(rows) + "\n")
+    (out / "summary.json").write_text(json.dumps(summary, indent=1))
+    print("\n".join(rows))
+    return 0
+
+
+def build_parser() -> ArgParser:
+    p = ArgParser(prog="learn_benchmarl.py", description="MADDPG learning side by side with BenchMARL's on VMAS.")
+    sub = p.add_subparsers(dest="cmd", required=True)
+    r = sub.add_parser("run", help="train both sides, seed by seed (resumable)")
+    r.add_argument("--task", required=True, help="a VMAS task BenchMARL configures, e.g. balance, navigation")
+    r.add_argument("--agents", type=bounded(int, min=1), default=0, help="agents (default: the task yaml's)")
+    r.add_argument("--frames", type=bounded(int, min=FRAMES_PER_BATCH), required=True, help="frames per run")
+    r.add_argument("--eval-interval", type=bounded(int, min=FRAMES_PER_BATCH), default=120_000,
+                   help="frames between evaluations (BenchMARL's default 120000)")
+    r.add_argument("--seeds", type=bounded(int, min=0), nargs="+", default=[0, 1, 2])
+    r.add_argument("--side", choices=("both", "benchmarl", "fle"), default="both")
+    r.add_argument("--threads", type=bounded(int, min=1), default=1, help="torch threads on both sides")
+    r.add_argument("--out", required=True, help="the study's folder")
+    rep = sub.add_parser("report", help="curves, finals and frames/s of a study's folder")
+    rep.add_argument("dir")
+    return p
+
+
+def main(argv: list[str]) -> int:
+    args = build_parser().parse_args(argv)
+    return cmd_run(args) if args.cmd == "run" else cmd_report(args)
+
+
+if __name__ == "__main__":
+    sys.exit(refenv.run(main, sys.argv[1:]))

@@ -1,8 +1,10 @@
 """The wall before the cure (issue 28): what each exploration scheme finds with a zero or an
 untrained policy, on Waterworld (exact joint capture), Turnplate and Two Cars, through `fle probe`'s
-own function. Writes a Markdown table and the probes' summaries as JSON.
+own function; `--suite vmas` does the same on VMAS's coordination tasks (issue 29). Writes a
+Markdown table and the probes' summaries as JSON.
 
     python scripts/exploration_wall.py --out results/coordinated
+    python scripts/exploration_wall.py --suite vmas --out results/vmas
 
 Every row is one `fle probe ENV --agents N --episodes E --seed 0 ...` (its arguments in the
 table), so any row can be rerun alone from the command line.
@@ -23,6 +25,12 @@ from fle.training import make_config
 SETTINGS = [("waterworld", 2, 16, "captures"), ("waterworld", 5, 16, "captures"),
             ("waterworld", 10, 16, "captures"), ("turnplate", 5, 512, "turned"),
             ("turnplate", 10, 512, "turned"), ("two_cars", 2, 512, "passed")]
+# VMAS's tasks shape their reward densely, so the return is the statistic; Balance's episode ends
+# when the package touches the ground (its length says how long the team kept it up), Give Way's
+# final_rew is paid when both agents reach their goals. The scenarios' defaults, horizon 100.
+VMAS_SETTINGS = [("vmas:transport", 2, 16, "return"), ("vmas:transport", 4, 16, "return"),
+                 ("vmas:transport", 8, 16, "return"), ("vmas:wheel", 4, 16, "return"),
+                 ("vmas:balance", 4, 16, "steps"), ("vmas:give_way", 2, 16, "final_rew")]
 COORDINATED = {"mi_coef": 1.0, "latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003}
 # (label, scheme, algo, settings)
 SCHEMES = [
@@ -38,6 +46,8 @@ SCHEMES = [
     ("FLE, latent_skip 0.5 + latent_corr 0.85 (no out_init)", "algo", "fle", {"latent_skip": 0.5, "latent_corr": 0.85}),
     ("FLE coordinated (skip + corr + out_init)", "algo", "fle", COORDINATED),
 ]
+VMAS_SCHEMES = [SCHEMES[i] for i in (0, 2, 3, 6, 10)]  # independent and broadcast OU, MADDPG, both FLEs
+SUITES = {"coordinated": (SETTINGS, SCHEMES), "vmas": (VMAS_SETTINGS, VMAS_SCHEMES)}
 
 
 def command(env, n, episodes, scheme, algo, sets) -> str:
@@ -51,12 +61,14 @@ def command(env, n, episodes, scheme, algo, sets) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", required=True, help="folder for wall.md and wall.json")
+    ap.add_argument("--suite", choices=tuple(SUITES), default="coordinated", help="which settings (default coordinated)")
     args = ap.parse_args()
+    settings, schemes = SUITES[args.suite]
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows, t0 = [], time.time()
-    for env, n, episodes, stat in SETTINGS:
-        for label, scheme, algo, sets in SCHEMES:
+    for env, n, episodes, stat in settings:
+        for label, scheme, algo, sets in schemes:
             cfg = make_config({"env": env, "agents": n, "algo": algo, "seed": 0, "recipe": "text"}, sets)
             summary = probe(cfg, scheme, episodes, seed=0)["summary"]
             rows.append({"env": env, "agents": n, "episodes": episodes, "stat": stat, "label": label,
@@ -68,13 +80,15 @@ def main() -> int:
     (out / "wall.json").write_text(json.dumps({"machine": machine, "seconds": round(time.time() - t0), "rows": rows},
                                               indent=1) + "\n")
     lines = ["# The wall: what each exploration scheme finds before any training", "",
-             "`python scripts/exploration_wall.py --out results/coordinated` (`fle probe`, seed 0, the paper env "
+             f"`python scripts/exploration_wall.py{' --suite vmas' if args.suite == 'vmas' else ''} --out {out}` "
+             "(`fle probe`, seed 0, the paper env "
              "preset; every FLE and MADDPG row an untrained learner at the `cpu` preset, `recipe: text`). "
              "Mean ± s.e. over the episodes; `found` is the task's own success statistic per episode (Waterworld: "
              "joint captures; Turnplate: share of episodes that turned the plate; Two Cars: share of pairs that "
-             "passed); `std` and `corr` are what exploration adds to the action (docs/exploration.md). "
+             "passed; VMAS: the statistic the section names); `std` and `corr` are what exploration adds to the "
+             "action (docs/exploration.md). "
              f"Measured on {machine}, {time.time() - t0:.0f} s for all rows.", ""]
-    for env, n, episodes, stat in SETTINGS:
+    for env, n, episodes, stat in settings:
         lines += [f"## {env}, N = {n} ({episodes} episodes; found = {stat})", "",
                   "| exploration | found | return | std | corr |", "| --- | --- | --- | --- | --- |"]
         for r in rows:

@@ -76,6 +76,21 @@ def test_sweep_spec_expands_to_the_runs_its_header_states(tmp_path, name, settin
     assert {c.env_preset for _, c in runs} == {"paper"}  # the envs as the paper set them
 
 
+def test_table1_with_the_authors_recipe_is_table1_at_recipe_paper(tmp_path):
+    """configs/sweeps/table1_recipe_paper.yaml: Table 1's settings and budget with the paper's
+    algorithms as the authors trained them, in folders of their own beside table1.yaml's."""
+    runs = expand("table1_recipe_paper.yaml", tmp_path)
+    assert stated_runs("table1_recipe_paper.yaml") == len(runs) == 120
+    assert {(c.env, c.agents, c.algo, c.seed) for _, c in runs} == {
+        (e, n, a, s) for e, n in TABLE1_SETTINGS for a in ("maddpg", "fle", "fle_indep", "iddpg") for s in range(5)}
+    assert {(c.recipe, c.preset, c.steps, c.agent_updates, c.preact_l2) for _, c in runs} == {
+        ("paper", "cpu", 30_000, "sequential", 1e-3)}
+    table1 = {r.point for r, _ in expand("table1.yaml", tmp_path / "t")}
+    assert not table1 & {r.point for r, _ in runs}  # never the folders of the recipe-text runs
+    part = expand("table1_recipe_paper.yaml", tmp_path / "part", only="env=waterworld,agents=2,recipe=paper")
+    assert len(part) == 20
+
+
 def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_states(tmp_path):
     runs = expand("pilot_long.yaml", tmp_path)
     assert stated_runs("pilot_long.yaml") == len(runs) == 6

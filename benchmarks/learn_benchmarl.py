@@ -41,6 +41,9 @@ NOT_MATCHED = (
      "ours (MADDPG, Eq. 2 of Lowe et al.): actor i maximises Q_i with the other agents' actions from the batch"),
     ("target action", "BenchMARL: the online actor's action at the next state (DDPGLoss delay_actor=False), "
      "the target critic", "ours: the target actor's, the target critic"),
+    ("time limit", "BenchMARL (torchrl's VmasEnv with max_steps): the horizon sets terminated, so the last "
+     "step's target has no bootstrap", "ours: the horizon is a truncation, the target bootstraps from the "
+     "final observation"),
     ("Adam eps", "BenchMARL: 1e-6", "ours: torch's default, 1e-8"),
     ("noise schedule", "BenchMARL: sigma steps down once per collected batch (6,000 frames)",
      "ours: sigma steps down at every env step, on the same line"),

@@ -44,12 +44,24 @@ NOT_MATCHED = (
     ("time limit", "BenchMARL (torchrl's VmasEnv with max_steps): the horizon sets terminated, so the last "
      "step's target has no bootstrap", "ours: the horizon is a truncation, the target bootstraps from the "
      "final observation"),
-    ("Adam eps", "BenchMARL: 1e-6", "ours: torch's default, 1e-8"),
+    ("loss reduction", "BenchMARL: each loss a mean over the batch and the agents", "ours: a mean over the batch, "
+     "summed over the agents, so every gradient is N times BenchMARL's; Adam is invariant to that scale (but for "
+     "its eps), and the clipping norm is set to N x 5 to clip where BenchMARL does"),
+    ("update order", "BenchMARL: actor and critic losses from the same parameters, the actor stepped first",
+     "ours: the critic stepped first, the actor's loss then read from the updated critic"),
+    ("Adam eps", "BenchMARL: 1e-6", "ours: torch's default, 1e-8 (and, with the summed losses, N times smaller "
+     "relative to the gradient)"),
     ("noise schedule", "BenchMARL: sigma steps down once per collected batch (6,000 frames)",
      "ours: sigma steps down at every env step, on the same line"),
     ("initialisation", "BenchMARL: torchrl's MultiAgentMLP (torch's default Linear init, per agent)",
      "ours: init=torch, the same distribution, other draws"),
+    ("parameter sharing", "BenchMARL's defaults share the policy and the critic across agents; turned off here",
+     "ours: one actor and one critic per agent (MADDPG)"),
 )
+# Also different, but not on the tasks this is meant for (one group of agents whose actions span
+# [-1, 1]): BenchMARL trains each agent group on its own with a critic over its group, ours one
+# critic over all agents; our noise is in units of the [-1, 1] action, BenchMARL's in the env's
+# (the same where u_range is 1). check_action_range refuses other tasks.
 
 
 def benchmarl_task_config(task: str) -> dict:
@@ -62,11 +74,13 @@ def benchmarl_task_config(task: str) -> dict:
     return json.loads(r.stdout.strip().splitlines()[-1])
 
 
-def matched_config(task: str, agents: int, frames: int, eval_interval: int, task_config: dict) -> dict:
+def matched_config(task: str, agents: int, frames: int, eval_interval: int, task_config: dict,
+                   threads: int = 1) -> dict:
     """Our settings for BenchMARL 1.5.2's MADDPG defaults (experiment, algorithm and MLP yaml)
-    on ``vmas:<task>``: the same frames, networks, optimiser, discount, target rate, clipping,
-    exploration, replay, update schedule and horizon."""
-    env_settings = {k: v for k, v in task_config.items() if k != "n_agents"}
+    on ``vmas:<task>``, with parameter sharing off on its side: the same frames, networks,
+    optimiser, discount, target rate, clipping, exploration, replay, update schedule and horizon."""
+    # VMAS on the CPU, as BenchMARL samples there
+    env_settings = {**{k: v for k, v in task_config.items() if k != "n_agents"}, "device": "cpu"}
     return {
         "env": f"vmas:{task}", "agents": agents, "algo": "maddpg", "recipe": "text", "device": "cpu",
         "steps": frames,
@@ -78,14 +92,31 @@ def matched_config(task: str, agents: int, frames: int, eval_interval: int, task
         "actor_hidden": [256, 256], "critic_hidden": [256, 256], "activation": "tanh", "init": "torch",
         "actor_lr": 5e-5, "critic_lr": 5e-5,                      # lr (one for every loss)
         "gamma": 0.99, "tau": 0.005,                             # gamma, polyak_tau
-        "grad_clip": 5.0, "grad_clip_scope": "global",           # clip_grad_norm with clip_grad_val 5, per loss
+        # clip_grad_norm with clip_grad_val 5, one norm per loss over all agents; our losses are summed
+        # over agents where BenchMARL's are averaged, so our gradients are N times larger
+        "grad_clip": 5.0 * agents, "grad_clip_scope": "global",
         "reward_norm": False,                                     # BenchMARL does not normalise rewards
         # AdditiveGaussianModule: sigma * N(0, 1), sigma 0.8 -> 0.01 over a third of the frames
         "ou_theta": 1.0, "ou_sigma": 0.8, "ou_sigma_end": 0.01, "ou_anneal_steps": frames // 3,
         "eval_every": eval_interval, "eval_episodes": 10, "eval_modes": "primary",  # deterministic actions
-        "log_every": FRAMES_PER_BATCH, "checkpoint_every": frames, "torch_threads": 1,
+        "log_every": FRAMES_PER_BATCH, "checkpoint_every": frames, "torch_threads": threads,
         "env_settings": env_settings,  # max_steps and the scenario's arguments, as BenchMARL's yaml
     }
+
+
+def check_action_range(task: str, agents: int, task_config: dict) -> None:
+    """Refuse a task whose agents' actions do not span [-1, 1]: there the two sides' noise scales
+    would differ (ours is in units of the [-1, 1] action, BenchMARL's in the env's)."""
+    import numpy as np
+    import vmas
+
+    kwargs = {k: v for k, v in task_config.items() if k not in ("n_agents", "max_steps")}
+    env = vmas.make_env(task, num_envs=1, device="cpu", continuous_actions=True, n_agents=agents, **kwargs)
+    odd = [a.name for a in env.agents if not a.silent or not np.allclose(np.asarray(a.u_range, float), 1.0)]
+    if odd:
+        raise ConfigError(f"--task {task}: agents {', '.join(odd)} have actions outside [-1, 1] or a communication "
+                          "part, where the two sides' exploration noise differs in scale; choose a task whose "
+                          "actions span [-1, 1] (balance, navigation, transport, wheel)")
 
 
 def _run_benchmarl(out: Path, task: str, agents: int, frames: int, eval_interval: int, seed: int, threads: int) -> None:
@@ -119,10 +150,14 @@ def cmd_run(args) -> int:
     if args.frames % FRAMES_PER_BATCH or args.eval_interval % FRAMES_PER_BATCH:
         raise ConfigError(f"--frames ({args.frames}) and --eval-interval ({args.eval_interval}) must be multiples "
                           f"of BenchMARL's {FRAMES_PER_BATCH} frames per collected batch")
+    if args.frames % args.eval_interval:
+        # else BenchMARL's last evaluation comes before the end and ours at it: finals at other frames
+        raise ConfigError(f"--frames ({args.frames}) must be a multiple of --eval-interval ({args.eval_interval})")
     out = Path(args.out)
     task_config = benchmarl_task_config(args.task)
     agents = args.agents or int(task_config["n_agents"])
-    config = matched_config(args.task, agents, args.frames, args.eval_interval, task_config)
+    check_action_range(args.task, agents, task_config)
+    config = matched_config(args.task, agents, args.frames, args.eval_interval, task_config, args.threads)
     out.mkdir(parents=True, exist_ok=True)
     (out / "fle_config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     (out / "plan.json").write_text(json.dumps({"task": args.task, "agents": agents, "frames": args.frames,
@@ -216,7 +251,8 @@ def cmd_report(args) -> int:
         ratio = summary["sides"]["fle"]["frames_per_s_mean"] / summary["sides"]["BenchMARL"]["frames_per_s_mean"]
         summary["frames_per_s_ratio"] = ratio
         rows += ["", f"fle − BenchMARL, final evaluation: Welch p = {p_w:.3g}, Mann-Whitney p = {p_mw:.3g} (two-sided); "
-                 f"frames per second, fle / BenchMARL: {ratio:.2f}x."]
+                 f"frames per second, fle / BenchMARL: {ratio:.2f}x. With 3 seeds a side the exact two-sided "
+                 "Mann-Whitney p is never below 0.1: a difference needs more seeds to show."]
     rows += ["", "Not matched:", ""] + [f"- {what}: {a}; {b}." for what, a, b in plan["not_matched"]]
     (out / "report.md").write_text("\n".join(rows) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))

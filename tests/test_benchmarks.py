@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 
 from fle.cli import main
+from fle.fields import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCHMARKS = ROOT / "benchmarks"
@@ -139,8 +140,19 @@ def test_learning_side_by_side_matches_benchmarls_schedule(monkeypatch):
     # 6,000 frames collected, then 1,000 updates of 128: BenchMARL's off-policy iteration
     assert cfg.n_envs * cfg.update_every == 6000 and cfg.updates_per_round == 1000 and cfg.batch_size == 128
     assert (cfg.ou_theta, cfg.ou_sigma, cfg.ou_sigma_end, cfg.ou_anneal_steps) == (1.0, 0.8, 0.01, 40_000)
-    assert cfg.env_settings == {"max_steps": 100, "random_package_pos_on_line": True, "package_mass": 5}
+    assert cfg.env_settings == {"max_steps": 100, "random_package_pos_on_line": True, "package_mass": 5,
+                                "device": "cpu"}
     assert (cfg.gamma, cfg.tau, cfg.actor_lr, cfg.critic_lr, cfg.reward_norm) == (0.99, 0.005, 5e-5, 5e-5, False)
+    # our losses sum over the 4 agents where BenchMARL's average: the same clip is 4 x 5
+    assert (cfg.grad_clip, cfg.grad_clip_scope) == (20.0, "global")
+
+
+def test_learning_side_by_side_refuses_actions_beyond_the_unit_box(monkeypatch):
+    pytest.importorskip("vmas")
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    learn.check_action_range("balance", 4, {"max_steps": 100, "package_mass": 5})
+    with pytest.raises(ConfigError, match="give_way: agents agent_0, agent_1 have actions outside"):
+        learn.check_action_range("give_way", 2, {"max_steps": 100})
 
 
 def test_learning_side_by_side_refuses_a_budget_off_benchmarls_batches(capsys, monkeypatch):
@@ -148,6 +160,10 @@ def test_learning_side_by_side_refuses_a_budget_off_benchmarls_batches(capsys, m
     assert refenv.run(learn.main, ["run", "--task", "balance", "--frames", "10000", "--out", "x"]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: --frames (10000)") and err.count("\n") == 1
+    # finals at the same frames on both sides: the budget is a whole number of evaluations
+    assert refenv.run(learn.main, ["run", "--task", "balance", "--frames", "18000", "--eval-interval", "12000",
+                                   "--out", "x"]) == 2
+    assert "must be a multiple of --eval-interval (12000)" in capsys.readouterr().err
 
 
 def test_learning_side_by_side_report_reads_both_sides(tmp_path, monkeypatch):

@@ -160,6 +160,8 @@ def main(argv: list[str]) -> int:
                 found["run"] = relative(str(found.get("run", "")), roots)
                 (dst / "inspect").mkdir(exist_ok=True)
                 (dst / name).write_text(json.dumps(found) + "\n")
+            elif name.endswith(".json"):  # fle eval's record names its checkpoint's path
+                (dst / name).write_text(relative((src / name).read_text(), roots))
             else:
                 shutil.copyfile(src / name, dst / name)
     for point in {r["point"] for r in rows}:  # each grid point's settings, once

@@ -131,8 +131,8 @@ def main() -> int:
     adjust([c for *_, c in tests])
 
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
-             f"`python scripts/coordinated_summary.py {args.sweep} --out {args.out}` from the runs of "
-             f"`configs/coordinated.yaml`; measured on {cpu_model()} (the summary; the runs' own machine is in "
+             f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
+             f"`configs/{'coordinated_turnplate' if env == 'turnplate' else 'coordinated'}.yaml`; measured on {cpu_model()} (the summary; the runs' own machine is in "
              "provenance.json). Mean ± s.e. over seeds. `final`: the last evaluation in metrics.csv (10 episodes; "
              "baselines without noise, FLE with sampled z_g), `p above first`: Welch, one-sided, final against "
              f"the first evaluation; `captures`: `{args.stat}` per training episode over the run and over its last "

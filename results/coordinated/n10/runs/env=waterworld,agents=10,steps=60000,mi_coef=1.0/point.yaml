@@ -1,0 +1,9 @@
+recipe: text
+eval_every: 10000
+eval_episodes: 10
+log_every: 2000
+checkpoint_every: 25000
+env: waterworld
+agents: 10
+steps: 60000
+mi_coef: 1.0

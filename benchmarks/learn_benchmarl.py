@@ -181,16 +181,15 @@ def cmd_run(args) -> int:
 
 
 def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
-    import csv
+    """A run folder's evaluations (env steps, return) and its whole-run frames per second, read
+    as ``fle report`` reads runs."""
+    from fle.analysis.runs import curve, read_run
 
-    points, wall, steps = [], None, None
-    with open(run / "metrics.csv", newline="") as f:
-        for row in csv.DictReader(f):
-            steps, wall = int(row["env_steps"]), float(row["wall_s"])
-            value = row.get("eval/return_mean", "")
-            if value not in ("", "nan"):
-                points.append((steps, float(value)))
-    return points, (steps / wall if wall else None)
+    r = read_run(run)
+    steps, returns = curve(r, "env_steps", "eval/return_mean")
+    logged, wall = curve(r, "env_steps", "wall_s")
+    points = [(int(x), float(y)) for x, y in zip(steps, returns)]
+    return points, (float(logged[-1] / wall[-1]) if len(wall) and wall[-1] else None)
 
 
 def _mean_se(values: list[float]) -> tuple[float, float]:

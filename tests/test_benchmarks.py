@@ -178,6 +178,7 @@ def test_learning_side_by_side_report_reads_both_sides(tmp_path, monkeypatch):
         run = tmp_path / "fle" / f"s{seed}"
         run.mkdir(parents=True)
         (run / "run.json").write_text(json.dumps({"status": "complete"}))
+        (run / "config.yaml").write_text("env: vmas:balance\nagents: 4\nalgo: maddpg\n")
         (run / "metrics.csv").write_text("env_steps,wall_s,eval/return_mean\n6000,30,nan\n"
                                          f"12000,{40 + 20 * seed},{final + 3}\n")
     assert learn.main(["report", str(tmp_path)]) == 0

@@ -242,8 +242,11 @@ class MADDPG(nn.Module):
         ``ou_corr``."""
         self.noise = self.make_noise(n_envs, rng)
 
-    def make_noise(self, n_envs: int, rng: np.random.Generator) -> OUNoise:
+    def make_noise(self, n_envs: int, rng: np.random.Generator, sigma: float | None = None) -> OUNoise:
+        """The config's OU process for ``n_envs`` copies; ``sigma`` given: constant at that scale."""
         c = self.cfg
+        if sigma is not None:
+            return OUNoise((n_envs, self.n_agents, self.act_dim), c.ou_theta, sigma, rng, corr=c.ou_corr)
         return OUNoise((n_envs, self.n_agents, self.act_dim), c.ou_theta, c.ou_sigma, rng, corr=c.ou_corr,
                        sigma_end=c.ou_sigma_end, anneal_steps=c.ou_anneal_steps or c.steps // 3)
 
@@ -270,9 +273,8 @@ class MADDPG(nn.Module):
         its own, drawn from ``rng`` (the evaluation's generator, never the training's)."""
         if not mode.noise:
             return lambda obs: self.act(obs, latent=mode.latent)
-        noise = self.make_noise(n_envs, rng)
-        if self.noise is not None:  # an annealed noise plays at the scale training has reached
-            noise.sigma0, noise.sigma_end = self.noise.sigma, None
+        # an annealed noise plays at the scale training has reached
+        noise = self.make_noise(n_envs, rng, sigma=None if self.noise is None else self.noise.sigma)
         return lambda obs: with_noise(self.act(obs, latent=mode.latent), noise)
 
     def observe(self, reward: np.ndarray, done: np.ndarray) -> None:

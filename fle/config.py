@@ -108,7 +108,9 @@ class Config:
                            "action, every W_i starting as one matrix with columns of norm latent_skip, so that "
                            "z_g moves the team's actions together from the first step (docs/exploration.md); "
                            "0: off (paper).", min=0.0)
-    ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion of the baselines' noise (paper: 0.15).", min=0.0)
+    ou_theta: float = F(0.15, "Ornstein-Uhlenbeck mean reversion of the baselines' noise (paper: 0.15); 1 makes "
+                        "it white noise (dt = 1: x <- (1 - theta) x + sigma N(0, 1)), and above 1 the process "
+                        "flips sign each step (diverging from 2 on).", min=0.0, max=1.0)
     ou_sigma: float = F(0.2, "Ornstein-Uhlenbeck scale of the baselines' action noise (paper: 0.2).", min=0.0)
     ou_corr: float = F(0.0, "Correlation of the baselines' OU noise across agents: each agent's noise is "
                        "sqrt(1 - ou_corr) of its own process plus sqrt(ou_corr) of one the team shares; 0 independent "

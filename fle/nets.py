@@ -22,6 +22,12 @@ from torch import nn
 _ACT = {"relu": torch.relu_, "tanh": torch.tanh_}  # in place on a matmul's output, which nothing else reads
 
 
+def mlp_numel(n_groups: int, in_dim: int, hidden, out_dim: int) -> int:
+    """Parameters of a :class:`GroupedMLP` of these sizes, without building it."""
+    sizes = [in_dim, *hidden, out_dim]
+    return n_groups * sum((i + 1) * o for i, o in zip(sizes[:-1], sizes[1:]))
+
+
 class GroupedMLP(nn.Module):
     def __init__(self, n_groups: int, in_dim: int, hidden: tuple[int, ...], out_dim: int,
                  out_act: str | None = None, init: str = "normal", init_gain: float = 1.0,

@@ -21,7 +21,7 @@ from fle.envs.spec import EnvError
 from fle.evalmodes import EvalMode, eval_prefix
 from fle.envs.subproc import SubprocVec
 from fle.fields import ConfigError, did_you_mean
-from fle.system import tune_allocator
+from fle.system import available_memory, tune_allocator
 from fle.runs import (CHECKPOINT_FORMAT, MetricsWriter, RunError, RunFolder, last_metrics_row, load_checkpoint,
                       run_settings, save_checkpoint, truncate_metrics)
 
@@ -104,13 +104,43 @@ def logged_modes(learner) -> list[EvalMode]:
     return [primary, *(m for m in learner.eval_modes if m != primary)]
 
 
+# Bytes per critic parameter: the parameter, its target copy, its gradient and Adam's two moments.
+BYTES_PER_CRITIC_PARAM = 4 * 5
+
+
+def _size(nbytes: int) -> str:
+    return f"{nbytes / 2**30:.1f} GiB" if nbytes >= 2**30 else f"{nbytes / 2**20:.0f} MiB"
+
+
+def check_memory(cfg: Config, env, buffer: ReplayBuffer, device: torch.device) -> None:
+    """Refuse, before anything is allocated, a run whose critics and replay buffer cannot fit:
+    with many agents the N centralised critics (N^2 parameters) would otherwise fill memory
+    until the system kills the process, with no error the user can read."""
+    free = available_memory(device)
+    if free is None:
+        return
+    critics = ALGOS[cfg.algo].cls.critic_numel(cfg, env.n_agents, env.obs_dim, env.act_dim) * BYTES_PER_CRITIC_PARAM
+    replay = buffer.nbytes_at(cfg.steps) if device.type == "cpu" else 0  # the replay buffer stays in host memory
+    if critics + replay > free:
+        raise ConfigError(
+            f"this run needs at least {_size(critics + replay)} ({_size(critics)} for the {env.n_agents} agents' "
+            f"critics and their optimiser state, growing as agents^2, {_size(replay)} of replay buffer) and "
+            f"{device.type} has {_size(free)} available: use fewer agents, a smaller critic_hidden or buffer_size")
+
+
 def make_loop(cfg: Config, device: torch.device) -> "TrainLoop":
     """Seeded env, learner (exploring), replay buffer, ready to iterate."""
     rng = seed_everything(cfg.seed)
     env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
+    buffer = make_buffer(cfg, env)  # its arrays are reserved, not yet touched: free until written
+    try:
+        check_memory(cfg, env, buffer, device)
+    except ConfigError:
+        env.close()  # its worker processes, where it has them
+        raise
     learner = make_learner(cfg, env, device)
     learner.start_exploring(cfg.n_envs, rng)  # OU noise shares the replay sampling's generator
-    return TrainLoop(cfg, env, learner, make_buffer(cfg, env), rng, Counters(), device)
+    return TrainLoop(cfg, env, learner, buffer, rng, Counters(), device)
 
 
 # -- the loop ---------------------------------------------------------------------------------
@@ -353,7 +383,11 @@ def evaluate(learner, cfg: Config, episodes: int, seed: int, mode: EvalMode | No
             act = learner.eval_actor(mode, n, rng)  # a fresh exploration process per batch, where it has one
             ep_return, finished = np.zeros(n), np.zeros(n, bool)
             while not finished.all():
-                res = env.step(act(obs))
+                a = act(obs)
+                if not np.isfinite(a).all():  # a simulator given NaN fails with its own assertion, unreadable
+                    env.close()
+                    raise NumericalFault(f"non-finite action in an evaluation ({mode.name})")
+                res = env.step(a)
                 ep_return += np.where(finished, 0.0, res.reward.sum(1))
                 done = (res.terminated | res.truncated) & ~finished
                 for k in env.episode_stat_names:

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from conftest import TINY
@@ -235,16 +235,21 @@ values = st.one_of(st.integers(-3, 300), st.floats(allow_nan=True, allow_infinit
 keys = st.one_of(st.sampled_from(FIELDS), st.sampled_from(["env.max_cycles", "env.bogus", "x.y"]), st.text(max_size=5))
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+# derandomize: a CI run replays the same command lines, and a failure found once is found again
+@settings(max_examples=40, deadline=None, derandomize=True, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(sets=st.lists(st.tuples(keys, values), max_size=4), algo=st.sampled_from(["fle", "maddpg", "zz"]),
        agents=st.sampled_from(["2", "0", "x", "3"]))
+# found by earlier random draws: OU noise that diverged into NaN actions, which Box2D met with an
+# assertion of its own (ou_theta is now bounded), and a NaN noise scale
+@example(sets=[("ou_theta", 42)], algo="maddpg", agents="2")
+@example(sets=[("ou_sigma", float("inf"))], algo="maddpg", agents="2")
 def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agents):
     out = tmp_path / f"h{next(RUN_IDS)}"  # hypothesis seeds `random`: count instead
     argv = ["train", "--env", "multiwalker", "--agents", agents, "--algo", algo, "--steps", "30", "--out", str(out),
             *TINY, "--set", "env.max_cycles=30"]
     for k, v in sets:
-        if k in ("steps", "buffer_size", "eval_episodes", "n_envs", "env_settings"):
-            continue  # keep every valid run tiny
+        if k in ("steps", "buffer_size", "eval_episodes", "n_envs", "env_settings", "agents"):
+            continue  # keep every valid run tiny (too many agents: test_a_run_too_big_for_memory_is_refused)
         if k == "out":
             continue  # the run goes to the test's --out: `--set out=paper` wrote a run into the working directory
         argv += ["--set", f"{k}={v}"]
@@ -257,6 +262,35 @@ def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agen
         assert not out.exists() or not (out / "run.json").exists()
     else:
         assert json.loads((out / "run.json").read_text())["status"] == "complete"
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "fle", "ps_ddpg", "iddpg"])
+def test_critic_numel_is_the_built_critics(algo):
+    from fle.algos import ALGOS
+    from fle.config import build_config
+
+    cfg = build_config({"algo": algo, "critic_hidden": [7, 5]})
+    cls = ALGOS[algo].cls
+    learner = cls(cfg, 3, 11, 2, torch.device("cpu"))
+    assert cls.critic_numel(cfg, 3, 11, 2) == sum(p.numel() for p in learner.critic.parameters())
+
+
+def test_a_run_too_big_for_memory_is_refused_before_anything_is_allocated(tmp_path, capsys, monkeypatch):
+    # 1017 walkers' centralised critics need hundreds of GiB: without the check the system
+    # killed the process mid-allocation, with nothing the user could read.
+    import fle.training
+
+    monkeypatch.setattr(fle.training, "available_memory", lambda device: 2**25)
+    out = tmp_path / "big"
+    rc = main(["train", "--env", "waterworld", "--agents", "40", "--algo", "maddpg", "--steps", "30",
+               "--out", str(out), *TINY])  # 40 agents at critic_hidden [16]: about 51 MiB
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1, err
+    assert "40 agents' critics" in err and "32 MiB available" in err
+    assert not (out / "run.json").exists()
+    monkeypatch.setattr(fle.training, "available_memory", lambda device: 2**27)
+    assert main(["train", "--env", "waterworld", "--agents", "40", "--algo", "maddpg", "--steps", "30",
+                 "--out", str(tmp_path / "fits"), *TINY]) == 0
 
 
 def test_killed_after_the_final_checkpoint_resumes_to_complete(tmp_path, finished_run, capsys):

@@ -24,7 +24,7 @@ from fle.algos.sequential import update_sequential
 from fle.config import Config
 from fle.evalmodes import EVAL_MODES, EvalMode
 from fle.losses import actor_loss, critic_loss, preactivation_penalty
-from fle.nets import GroupedMLP, JointInputMLP, clip_grad_norm_per_group, soft_update
+from fle.nets import GroupedMLP, JointInputMLP, mlp_numel, clip_grad_norm_per_group, soft_update
 
 
 class RunningStd:
@@ -126,6 +126,14 @@ class MADDPG(nn.Module):
         self.noise = None  # the collecting exploration process, from start_exploring
         self.explore_stats = ExploreStats()
         self.aux_modules: list[nn.Module] = []  # add_aux_module's
+
+    @classmethod
+    def critic_numel(cls, cfg: Config, n_agents: int, obs_dim: int, act_dim: int) -> int:
+        """The critics' parameters, computed before anything is allocated: N centralised critics
+        on the joint input grow as N^2 and, at large N, are what exhausts memory first."""
+        if cls.local_critic:
+            return mlp_numel(1 if cls.share_actor else n_agents, obs_dim + act_dim, cfg.critic_hidden, 1)
+        return mlp_numel(n_agents, n_agents * (obs_dim + act_dim), cfg.critic_hidden, 1)
 
     def add_aux_module(self, module: nn.Module, lr: float) -> None:
         """A network that an auxiliary loss (``aux_loss``) trains jointly with the actor, shared

@@ -147,7 +147,7 @@ def warn_releases(path: str, recorded: dict[str, str], cfg: Config) -> None:
 
 def cmd_train(args) -> int:
     from fle.runs import RunError, RunFolder
-    from fle.training import make_config, make_env, resolve_device, train
+    from fle.training import check_memory, make_config, make_env, resolve_device, train
 
     if args.resume:
         run = RunFolder(args.resume)
@@ -174,10 +174,13 @@ def cmd_train(args) -> int:
         run = RunFolder(out)
         if run.exists() and not args.overwrite:
             raise RunError(f"'{out}' already holds a run: pass --resume {out} to continue it or --overwrite to replace it")
-        resolve_device(cfg.device)
+        device = resolve_device(cfg.device)
         probe = make_env(cfg, 1, cfg.seed)  # settings the env rejects fail here, before any folder exists
-        check_replay_memory(cfg, probe)
-        probe.close()
+        try:
+            check_replay_memory(cfg, probe)
+            check_memory(cfg, probe, device)
+        finally:
+            probe.close()
         check_writable(out)
         if args.overwrite and out.exists():
             shutil.rmtree(out)

@@ -156,6 +156,9 @@ def choose_seeds(args, grid: dict[str, list]) -> list[int]:
     return list(range(DEFAULT_SEEDS))
 
 
+_SAFE = re.compile(r"[^A-Za-z0-9._=,+-]")  # what a folder name keeps; anything else becomes _
+
+
 def point_name(point: dict[str, Any]) -> str:
     """``{agents: 2, actor_hidden: [64, 64]}`` -> ``agents=2,actor_hidden=64x64``: readable and
     safe as a folder name on any filesystem."""
@@ -166,13 +169,15 @@ def point_name(point: dict[str, Any]) -> str:
         return "x".join(map(str, v)) if isinstance(v, (list, tuple)) else str(v)
 
     name = ",".join(f"{k}={text(v)}" for k, v in point.items())
-    return re.sub(r"[^A-Za-z0-9._=,+-]", "_", name)
+    return _SAFE.sub("_", name)
 
 
 def point_has(name: str, settings: str) -> bool:
     """Whether the point folder ``name`` has every one of the comma-separated ``settings``, each
-    written as in the folder name (``agents=1`` is not ``agents=10``); ``""`` is every point."""
-    return set(settings.split(",")) - {""} <= set(name.split(","))
+    written as in the folder name (``agents=1`` is not ``agents=10``) or as in the spec
+    (``env=vmas:wheel`` is the folder's ``env=vmas_wheel``); ``""`` is every point."""
+    wanted = {_SAFE.sub("_", s) for s in settings.split(",")} - {""}
+    return wanted <= set(name.split(","))
 
 
 def grid_points(grid: dict[str, list]) -> list[dict[str, Any]]:

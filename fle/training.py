@@ -112,7 +112,7 @@ def _size(nbytes: int) -> str:
     return f"{nbytes / 2**30:.1f} GiB" if nbytes >= 2**30 else f"{nbytes / 2**20:.0f} MiB"
 
 
-def check_memory(cfg: Config, env, buffer: ReplayBuffer, device: torch.device) -> None:
+def check_memory(cfg: Config, env, device: torch.device) -> None:
     """Refuse, before anything is allocated, a run whose critics and replay buffer cannot fit:
     with many agents the N centralised critics (N^2 parameters) would otherwise fill memory
     until the system kills the process, with no error the user can read."""
@@ -120,7 +120,10 @@ def check_memory(cfg: Config, env, buffer: ReplayBuffer, device: torch.device) -
     if free is None:
         return
     critics = ALGOS[cfg.algo].cls.critic_numel(cfg, env.n_agents, env.obs_dim, env.act_dim) * BYTES_PER_CRITIC_PARAM
-    replay = buffer.nbytes_at(cfg.steps) if device.type == "cpu" else 0  # the replay buffer stays in host memory
+    replay = 0
+    if device.type == "cpu":  # the replay buffer stays in host memory, filled up to the run's steps
+        per = ReplayBuffer.bytes_per_transition(env.n_agents, env.obs_dim, env.act_dim, cfg.replay_float16)
+        replay = per * min(cfg.buffer_size, cfg.steps)
     if critics + replay > free:
         raise ConfigError(
             f"this run needs at least {_size(critics + replay)} ({_size(critics)} for the {env.n_agents} agents' "
@@ -132,15 +135,14 @@ def make_loop(cfg: Config, device: torch.device) -> "TrainLoop":
     """Seeded env, learner (exploring), replay buffer, ready to iterate."""
     rng = seed_everything(cfg.seed)
     env = make_env(cfg, cfg.n_envs, cfg.seed, cfg.env_workers)
-    buffer = make_buffer(cfg, env)  # its arrays are reserved, not yet touched: free until written
     try:
-        check_memory(cfg, env, buffer, device)
+        check_memory(cfg, env, device)  # `fle train` checked it before the run folder; a resume may be elsewhere
     except ConfigError:
         env.close()  # its worker processes, where it has them
         raise
     learner = make_learner(cfg, env, device)
     learner.start_exploring(cfg.n_envs, rng)  # OU noise shares the replay sampling's generator
-    return TrainLoop(cfg, env, learner, buffer, rng, Counters(), device)
+    return TrainLoop(cfg, env, learner, make_buffer(cfg, env), rng, Counters(), device)
 
 
 # -- the loop ---------------------------------------------------------------------------------

@@ -287,7 +287,7 @@ def test_a_run_too_big_for_memory_is_refused_before_anything_is_allocated(tmp_pa
     err = capsys.readouterr().err.strip()
     assert rc == 2 and len(err.splitlines()) == 1, err
     assert "40 agents' critics" in err and "32 MiB available" in err
-    assert not (out / "run.json").exists()
+    assert not out.exists()  # refused before the run folder
     monkeypatch.setattr(fle.training, "available_memory", lambda device: 2**27)
     assert main(["train", "--env", "waterworld", "--agents", "40", "--algo", "maddpg", "--steps", "30",
                  "--out", str(tmp_path / "fits"), *TINY]) == 0

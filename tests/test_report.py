@@ -91,6 +91,21 @@ def test_table1_with_the_authors_recipe_is_table1_at_recipe_paper(tmp_path):
     assert len(part) == 20
 
 
+def test_the_vmas_spec_is_four_arms_on_each_task_as_its_header_states(tmp_path):
+    pytest.importorskip("vmas")
+    runs = expand("../vmas.yaml", tmp_path)
+    assert stated_runs("../vmas.yaml") == len(runs) == 100
+    arms = {("maddpg", 0.0, 0.0), ("maddpg", 1.0, 0.0), ("fle", 0.0, 0.0), ("fle", 0.0, 1.0)}
+    tasks = {("vmas:transport", 2), ("vmas:transport", 4), ("vmas:transport", 8), ("vmas:wheel", 4),
+             ("vmas:give_way", 2)}
+    assert {(c.env, c.agents, c.algo, c.ou_corr, c.mi_coef, c.seed) for _, c in runs} == {
+        (e, n, *arm, s) for e, n in tasks for arm in arms for s in range(5)}
+    assert {(c.recipe, c.preset, c.steps) for _, c in runs} == {("text", "cpu", 60_000)}
+    transport = [c for _, c in runs if c.env == "vmas:transport"]
+    assert {(c.env_settings["package_mass"], c.env_settings["max_steps"]) for c in transport} == {(15, 300)}
+    assert len(expand("../vmas.yaml", tmp_path / "part", only="env=vmas:transport,agents=4")) == 20
+
+
 def test_the_long_pilot_is_maddpg_on_the_two_cheapest_settings_as_its_header_states(tmp_path):
     runs = expand("pilot_long.yaml", tmp_path)
     assert stated_runs("pilot_long.yaml") == len(runs) == 6

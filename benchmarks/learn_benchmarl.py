@@ -192,6 +192,10 @@ def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
     return points, (float(logged[-1] / wall[-1]) if len(wall) and wall[-1] else None)
 
 
+def _pm(mean: float, se: float) -> str:
+    return f"{mean:.2f} ± {se:.2f}"
+
+
 def _mean_se(values: list[float]) -> tuple[float, float]:
     n = len(values)
     mean = sum(values) / n
@@ -217,6 +221,7 @@ def cmd_report(args) -> int:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     summary = {"plan": plan, "sides": {}}
+    both = sorted(set.intersection(*(set(f for f, _ in pts) for runs in sides.values() for pts, _ in runs.values())))
     for name, runs in sides.items():
         if not runs:
             continue
@@ -227,8 +232,15 @@ def cmd_report(args) -> int:
         ax.plot(frames, m, label=f"{name} MADDPG ({len(runs)} seeds)")
         ax.fill_between(frames, [a - b for a, b in zip(m, s)], [a + b for a, b in zip(m, s)], alpha=0.25)
         finals = [pts[-1][1] for pts, _ in runs.values()]
+        first = both[0] if both else frames[0]  # the first evaluation both sides have
+        firsts = [dict(pts)[first] for pts, _ in runs.values()]
+        last3 = [sum(y for _, y in pts[-3:]) / len(pts[-3:]) for pts, _ in runs.values()]  # descriptive: less noisy
+        t, _, p_two = welch(finals, firsts)
         fps = [r for _, r in runs.values() if r]
         summary["sides"][name] = {"seeds": sorted(runs), "final": finals, "final_mean_se": _mean_se(finals),
+                                  "first_frames": first, "first": firsts, "first_mean_se": _mean_se(firsts),
+                                  "above_first_p": (p_two / 2 if t > 0 else 1 - p_two / 2) if not math.isnan(t) else math.nan,
+                                  "last3": last3, "last3_mean_se": _mean_se(last3),
                                   "final_frames": [pts[-1][0] for pts, _ in runs.values()],
                                   "frames_per_s": fps, "frames_per_s_mean": sum(fps) / len(fps) if fps else None}
     ax.set_xlabel("frames (env steps over all copies)")
@@ -237,19 +249,26 @@ def cmd_report(args) -> int:
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "curves.png", dpi=120)
-    rows = ["| side | seeds | final evaluation (mean ± s.e.) | per seed | frames/s (whole run) |", "| --- | --- | --- | --- | --- |"]
+    rows = ["| side | seeds | first evaluation | final evaluation (mean ± s.e.) | per seed | p above first | "
+            "last 3 evaluations | frames/s (whole run) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name, s in summary["sides"].items():
         m, e = s["final_mean_se"]
-        rows.append(f"| {name} | {len(s['seeds'])} | {m:.2f} ± {e:.2f} | {', '.join(f'{v:.2f}' for v in s['final'])} | "
-                    f"{s['frames_per_s_mean']:.0f} |")
+        rows.append(f"| {name} | {len(s['seeds'])} | {_pm(*s['first_mean_se'])} at {s['first_frames']} | "
+                    f"{_pm(m, e)} | {', '.join(f'{v:.2f}' for v in s['final'])} | {s['above_first_p']:.3g} | "
+                    f"{_pm(*s['last3_mean_se'])} | {s['frames_per_s_mean']:.0f} |")
+    rows += ["", "p above first: Welch, one-sided, final evaluation against the first one both sides have. Last 3 "
+             "evaluations: each seed's mean of its last three, descriptive (one evaluation of 10 episodes is noisy)."]
     if len(summary["sides"]) == 2 and all(len(s["final"]) >= 2 for s in summary["sides"].values()):
         a, b = summary["sides"]["fle"]["final"], summary["sides"]["BenchMARL"]["final"]
         _, _, p_w = welch(a, b)
         _, p_mw = mann_whitney(a, b)
         summary["welch_p"], summary["mann_whitney_p"] = p_w, p_mw
+        _, _, p_last3 = welch(summary["sides"]["fle"]["last3"], summary["sides"]["BenchMARL"]["last3"])
+        summary["last3_welch_p"] = p_last3
         ratio = summary["sides"]["fle"]["frames_per_s_mean"] / summary["sides"]["BenchMARL"]["frames_per_s_mean"]
         summary["frames_per_s_ratio"] = ratio
         rows += ["", f"fle − BenchMARL, final evaluation: Welch p = {p_w:.3g}, Mann-Whitney p = {p_mw:.3g} (two-sided); "
+                 f"last 3 evaluations (descriptive): Welch p = {p_last3:.3g}; "
                  f"frames per second, fle / BenchMARL: {ratio:.2f}x. With 3 seeds a side the exact two-sided "
                  "Mann-Whitney p is never below 0.1: a difference needs more seeds to show."]
     rows += ["", "Not matched:", ""] + [f"- {what}: {a}; {b}." for what, a, b in plan["not_matched"]]

@@ -186,5 +186,10 @@ def test_learning_side_by_side_report_reads_both_sides(tmp_path, monkeypatch):
     assert s["sides"]["BenchMARL"]["final_mean_se"] == [-1.0, 3.0]
     assert s["sides"]["fle"]["final_mean_se"] == [2.0, 3.0]
     assert s["sides"]["fle"]["frames_per_s"] == [300.0, 200.0]
+    theirs = s["sides"]["BenchMARL"]
+    # ours has no evaluation at 6,000 frames: the first both have is at 12,000, the finals
+    assert theirs["first_frames"] == 12000 and theirs["first_mean_se"] == [-1.0, 3.0]
+    assert theirs["last3_mean_se"][0] == -5.0  # each seed's two evaluations, (-9 + final) / 2
+    assert theirs["above_first_p"] == 0.5  # final against itself: t = 0
     assert s["frames_per_s_ratio"] == pytest.approx(250.0 / 100.5)
     assert (tmp_path / "curves.png").stat().st_size > 0 and "Welch p" in (tmp_path / "report.md").read_text()

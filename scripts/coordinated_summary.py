@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from fle.analysis.plots import pyplot
-from fle.analysis.runs import band, curve, final_value, find_runs, mean_between
-from fle.analysis.stats import adjust, compare, mean_se, welch
+from fle.analysis.runs import band, final_value, find_runs, first_and_final, mean_between
+from fle.analysis.stats import adjust, compare, mean_se, welch_above
 from fle.analysis.tables import fmt, fmt_p
 from fle.cli import main as fle_main
 from fle.system import cpu_model
@@ -107,12 +107,10 @@ def main() -> int:
     for label, rs in arms.items():
         if not rs:
             continue
-        first = [curve(r, "env_steps", "eval/return_mean")[1][0] for r in rs]
-        final = [final_value(r, "eval/return_mean", "metrics") for r in rs]
+        first, final = first_and_final(rs, "eval/return_mean")
         finals[label] = final
-        t, _, p_two = welch(final, first)
         row = {"arm": label, "seeds": len(rs), "first": mean_se(first), "final": mean_se(final),
-               "above_first_p": p_two / 2 if t > 0 else 1 - p_two / 2 if not math.isnan(t) else math.nan,
+               "above_first_p": welch_above(final, first),
                "final_eval_captures": mean_se([final_value(r, f"eval/{args.stat}", "metrics") for r in rs]),
                "captures_all": mean_se([mean_between(r, f"train/{args.stat}", 0, steps) for r in rs]),
                "captures_last": mean_se([mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]),

@@ -748,6 +748,52 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     assert err.count("\n") == 0 and f"'{large}'" in err
 
 
+def test_vmas_summary_applies_the_specs_verdict_rules(tmp_path, capsys):
+    """scripts/vmas_summary.py: the four arms found by their settings, V1-V4 Holm-corrected in one
+    family per task, and each verdict of configs/vmas.yaml's header: FLE's latent ahead of both
+    MADDPG arms, shared noise ahead of independent noise and of FLE, no arm above its first
+    evaluation; a task short of its seeds is incomplete, a folder without runs one line, exit 2."""
+    summary = script("vmas_summary")
+    arms = {"maddpg": ("maddpg", {}), "shared": ("maddpg", {"ou_corr": 1.0}),
+            "text": ("fle", {"mi_coef": 0.0}), "fle": ("fle", {"mi_coef": 1.0})}
+
+    def task(root, env, agents, finals, firsts, seeds=5):
+        for arm, (algo, extra) in arms.items():
+            for seed in range(seeds):
+                run = root / f"env={env},{arm}" / algo / f"s{seed}"
+                run.mkdir(parents=True)
+                (run / "config.yaml").write_text(yaml.safe_dump(
+                    {"env": env, "agents": agents, "algo": algo, "seed": seed, "steps": 20, **extra}))
+                (run / "run.json").write_text(json.dumps({"status": "complete", "env_steps": 20}))
+                rows = [["env_steps", "eval/return_mean"], [10, firsts[arm] + seed], [20, finals[arm] + seed]]
+                with open(run / "metrics.csv", "w", newline="") as fh:
+                    csv.writer(fh).writerows(rows)
+
+    low = {a: 0.0 for a in arms}
+    task(tmp_path / "s", "vmas:a", 2, {"maddpg": 0.0, "shared": 0.0, "text": 0.0, "fle": 10.0}, low)
+    task(tmp_path / "s", "vmas:b", 4, {"maddpg": 0.0, "shared": 10.0, "text": 0.0, "fle": 0.0}, low)
+    task(tmp_path / "s", "vmas:c", 2, low, {a: 5.0 for a in arms})
+    task(tmp_path / "s", "vmas:d", 2, {a: 10.0 for a in arms}, low, seeds=3)
+    assert summary.main([str(tmp_path / "s"), "--out", str(tmp_path / "out")]) == 0
+    found = {(t["env"], t["agents"]): t for t in json.loads((tmp_path / "out" / "comparisons.json").read_text())}
+    assert {k: t["verdict"] for k, t in found.items()} == {
+        ("vmas:a", 2): "FLE's latent helps", ("vmas:b", 4): "shared noise suffices",
+        ("vmas:c", 2): "nothing learns", ("vmas:d", 2): "incomplete"}
+    a = {t["name"]: t for t in found[("vmas:a", 2)]["tests"]}
+    assert [a[n]["favours"] for n in ("V1", "V2", "V3", "V4")] == [0, 1, 0, 1]
+    # 5 seeds against 5, fully apart: exact two-sided U p = 2/252; V2 and V4 tie for the smallest
+    # of the family's four, so Holm gives both max(4 p, 3 p) = 8/252 (V1, V3: equal seeds, p = 1)
+    assert a["V2"]["p_mw"] == pytest.approx(2 / 252) and a["V2"]["p_mw_holm"] == pytest.approx(8 / 252)
+    assert a["V1"]["p_mw_holm"] == pytest.approx(1.0)
+    b = {t["name"]: t["favours"] for t in found[("vmas:b", 4)]["tests"]}
+    assert (b["V3"], b["V4"]) == (1, -1)
+    assert (tmp_path / "out" / "curves_vmas_a_n2.png").is_file()
+    capsys.readouterr()
+    (tmp_path / "empty").mkdir()
+    assert summary.main([str(tmp_path / "empty"), "--out", str(tmp_path / "o2")]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
 def test_latent_defaults_applies_the_rule_fixed_before_the_study(tmp_path, capsys):
     """scripts/latent_defaults.py: an arm better (p < 0.05, higher mean) on the most settings
     and worse on none; ties to the higher mean z spread; MADDPG arms are no candidates; no arm

@@ -188,6 +188,11 @@ def final_value(run: Run, name: str, source: str) -> float:
     return logged[-1] if logged else math.nan
 
 
+def first_and_final(runs: list[Run], name: str) -> tuple[list[float], list[float]]:
+    """Per run, ``name`` at its first and at its last evaluation in metrics.csv: did it learn?"""
+    return [curve(r, "env_steps", name)[1][0] for r in runs], [final_value(r, name, "metrics") for r in runs]
+
+
 def other_mode_value(run: Run, metric: str, modes: tuple[str, ...], source: str) -> tuple[float, str]:
     """``metric`` (an ``eval/`` column) at the run's last evaluation in the first of ``modes``
     that it logged, and that mode's name; NaN and "" where it logged none (a run from before the

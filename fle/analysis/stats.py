@@ -41,6 +41,14 @@ def welch(a, b) -> tuple[float, float, float]:
     return float(res.statistic), float(dof), float(res.pvalue)
 
 
+def welch_above(a, b) -> float:
+    """Welch's one-sided p that mean(a) is above mean(b) (NaN where the test is undefined)."""
+    t, _, p_two = welch(a, b)
+    if math.isnan(t):
+        return math.nan
+    return p_two / 2 if t > 0 else 1 - p_two / 2
+
+
 def mann_whitney(a, b) -> tuple[float, float]:
     """The Mann-Whitney U test of a against b, two-sided: U (the pairs (a_i, b_j) with a_i > b_j,
     ties counting one half) and p, exact where one side has at most 8 values and none are tied,

@@ -92,6 +92,17 @@ def task_summary(env: str, agents: int, arms: dict[str, list]) -> dict:
             "verdict": verdict([r["above_first_p"] for r in rows], signs) if complete else "incomplete"}
 
 
+def winners(s: dict) -> str:
+    """Which arm each decided comparison favours ("V1, V2: arm; V4: arm"), or "none": the verdict
+    rules name only the outcomes the spec hoped for, so a task where the baseline side wins reads
+    "no difference" by them; this says who won."""
+    by_arm: dict[str, list[str]] = {}
+    for name, a, b, _ in s["tests"]:
+        if s["favours"][name]:
+            by_arm.setdefault(a if s["favours"][name] == 1 else b, []).append(name)
+    return "; ".join(f"{', '.join(ns)}: {arm}" for arm, ns in by_arm.items()) or "none"
+
+
 def task_markdown(s: dict) -> list[str]:
     cols = s["stat_cols"]
     lines = [f"## {s['env']}, N = {s['agents']}: {s['verdict']}", "",
@@ -163,15 +174,17 @@ def main(argv: list[str] | None = None) -> int:
              "evaluation in metrics.csv (20 episodes; baselines without noise, FLE with sampled z_g); `p above "
              "first`: Welch, one-sided; `train return`: training episodes' return over the run; `corr`: the "
              "cross-agent correlation of what exploration added (explore/corr) over the run; `favours`: Holm p "
-             f"< {LEVEL} by both tests. Verdict rules: the spec's header.", "",
-             "| task | budget | verdict |", "| --- | --- | --- |"]
-    lines += [f"| {s['env']}, N = {s['agents']} | {s['steps']:,} | {s['verdict']} |" for s in summaries]
+             f"< {LEVEL} by both tests. Verdict rules: the spec's header; `decided`: the planned comparisons "
+             "that favour an arm, and which.", "",
+             "| task | budget | verdict | decided |", "| --- | --- | --- | --- |"]
+    lines += [f"| {s['env']}, N = {s['agents']} | {s['steps']:,} | {s['verdict']} | {winners(s)} |" for s in summaries]
     lines.append("")
     for s in summaries:
         lines += task_markdown(s)
     (out / "comparisons.md").write_text("\n".join(lines))
     (out / "comparisons.json").write_text(json.dumps([{
-        "env": s["env"], "agents": s["agents"], "steps": s["steps"], "verdict": s["verdict"], "arms": s["rows"],
+        "env": s["env"], "agents": s["agents"], "steps": s["steps"], "verdict": s["verdict"], "decided": winners(s),
+        "arms": s["rows"],
         "finals": s["finals"], "tests": [{"name": n, "a": a, "b": b, "favours": s["favours"][n], **c.row()}
                                          for n, a, b, c in s["tests"]]} for s in summaries],
         indent=1, default=float) + "\n")

@@ -787,6 +787,9 @@ def test_vmas_summary_applies_the_specs_verdict_rules(tmp_path, capsys):
     assert a["V1"]["p_mw_holm"] == pytest.approx(1.0)
     b = {t["name"]: t["favours"] for t in found[("vmas:b", 4)]["tests"]}
     assert (b["V3"], b["V4"]) == (1, -1)
+    # who won is said even where the verdict's vocabulary has no word for it
+    assert found[("vmas:b", 4)]["decided"] == "V3, V4: MADDPG, broadcast OU"
+    assert found[("vmas:c", 2)]["decided"] == "none"
     assert (tmp_path / "out" / "curves_vmas_a_n2.png").is_file()
     capsys.readouterr()
     (tmp_path / "empty").mkdir()

@@ -1,0 +1,9 @@
+recipe: text
+eval_every: 10000
+eval_episodes: 20
+log_every: 2000
+checkpoint_every: 20000
+env: vmas:give_way
+agents: 2
+steps: 60000
+ou_corr: 1.0

@@ -63,7 +63,8 @@ def sweep_roots(folder: Path, sweep: dict) -> list[Path]:
     """The folder read now and the one the sweep wrote (its ``--out``: a copied sweep names the original)."""
     commands = [sweep.get("command", []), *(part.get("command", []) for part in sweep.get("parts", []))]
     out = {Path(c[i + 1]) for c in commands for i, a in enumerate(c[:-1]) if a == "--out"}
-    return [folder.resolve(), *sorted(p for p in out if p.is_absolute())]
+    # the folder as named and with its links resolved: a run records the path it was given
+    return list(dict.fromkeys([folder.absolute(), folder.resolve(), *sorted(p for p in out if p.is_absolute())]))
 
 
 def merge_parts(parts: list[dict]) -> dict:

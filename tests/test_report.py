@@ -748,6 +748,19 @@ def test_collect_sweep_merges_parts_and_names_each_points_commit(tmp_path, capsy
     assert err.count("\n") == 0 and f"'{large}'" in err
 
 
+def test_collect_sweep_relativises_a_run_path_through_a_linked_folder(tmp_path):
+    """A sweep folder reached through a symbolic link: the runs recorded the linked path, the
+    collector also resolves it; both forms must leave no machine path in what is committed."""
+    collect = script("collect_sweep")
+    (tmp_path / "disk" / "sw").mkdir(parents=True)
+    (tmp_path / "home").mkdir()
+    (tmp_path / "home" / "runs").symlink_to(tmp_path / "disk")
+    folder = tmp_path / "home" / "runs" / "sw"
+    roots = collect.sweep_roots(folder, {"command": ["fle", "sweep", "x.yaml", "--out", "runs/sw"]})
+    assert collect.relative(f"out: {folder}/p/maddpg/s0", roots) == "out: sw/p/maddpg/s0"
+    assert collect.relative(f"out: {tmp_path}/disk/sw/p", roots) == "out: sw/p"
+
+
 def test_vmas_summary_applies_the_specs_verdict_rules(tmp_path, capsys):
     """scripts/vmas_summary.py: the four arms found by their settings, V1-V4 Holm-corrected in one
     family per task, and each verdict of configs/vmas.yaml's header: FLE's latent ahead of both

@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 0
-out: /work/main/runs/vmas/env=vmas_give_way,agents=2,steps=60000,mi_coef=1.0/fle/s0
+out: vmas/env=vmas_give_way,agents=2,steps=60000,mi_coef=1.0/fle/s0
 device: auto
 env_settings: {}
 torch_threads: 1

@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 4
-out: /work/main/runs/vmas/env=vmas_give_way,agents=2,steps=60000,ou_corr=1.0/maddpg/s4
+out: vmas/env=vmas_give_way,agents=2,steps=60000,ou_corr=1.0/maddpg/s4
 device: auto
 env_settings: {}
 torch_threads: 1

@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 0
-out: /work/main/runs/vmas/env=vmas_transport,agents=2,steps=60000,env.package_mass=15,env.max_steps=300,ou_corr=1.0/maddpg/s0
+out: vmas/env=vmas_transport,agents=2,steps=60000,env.package_mass=15,env.max_steps=300,ou_corr=1.0/maddpg/s0
 device: auto
 env_settings:
   package_mass: 15

@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 1
-out: /work/main/runs/vmas/env=vmas_transport,agents=2,steps=60000,env.package_mass=15,env.max_steps=300/maddpg/s1
+out: vmas/env=vmas_transport,agents=2,steps=60000,env.package_mass=15,env.max_steps=300/maddpg/s1
 device: auto
 env_settings:
   package_mass: 15

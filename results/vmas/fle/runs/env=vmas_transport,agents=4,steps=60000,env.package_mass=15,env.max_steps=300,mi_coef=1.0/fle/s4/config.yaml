@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 4
-out: /work/main/runs/vmas/env=vmas_transport,agents=4,steps=60000,env.package_mass=15,env.max_steps=300,mi_coef=1.0/fle/s4
+out: vmas/env=vmas_transport,agents=4,steps=60000,env.package_mass=15,env.max_steps=300,mi_coef=1.0/fle/s4
 device: auto
 env_settings:
   package_mass: 15

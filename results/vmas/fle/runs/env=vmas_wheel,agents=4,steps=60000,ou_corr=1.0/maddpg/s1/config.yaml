@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 1
-out: /work/main/runs/vmas/env=vmas_wheel,agents=4,steps=60000,ou_corr=1.0/maddpg/s1
+out: vmas/env=vmas_wheel,agents=4,steps=60000,ou_corr=1.0/maddpg/s1
 device: auto
 env_settings: {}
 torch_threads: 1

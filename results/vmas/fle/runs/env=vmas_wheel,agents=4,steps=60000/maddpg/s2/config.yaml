@@ -6,7 +6,7 @@ recipe: text
 env_preset: paper
 steps: 60000
 seed: 2
-out: /work/main/runs/vmas/env=vmas_wheel,agents=4,steps=60000/maddpg/s2
+out: vmas/env=vmas_wheel,agents=4,steps=60000/maddpg/s2
 device: auto
 env_settings: {}
 torch_threads: 1

@@ -1,0 +1,11 @@
+recipe: text
+eval_every: 10000
+eval_episodes: 20
+log_every: 2000
+checkpoint_every: 20000
+env: vmas:transport
+agents: 8
+steps: 60000
+ou_corr: 1.0
+env.package_mass: 15
+env.max_steps: 300

@@ -192,10 +192,6 @@ def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
     return points, (float(logged[-1] / wall[-1]) if len(wall) and wall[-1] else None)
 
 
-def _pm(mean: float, se: float) -> str:
-    return f"{mean:.2f} ± {se:.2f}"
-
-
 def _mean_se(values: list[float]) -> tuple[float, float]:
     n = len(values)
     mean = sum(values) / n
@@ -204,7 +200,8 @@ def _mean_se(values: list[float]) -> tuple[float, float]:
 
 def cmd_report(args) -> int:
     from fle.analysis.plots import pyplot
-    from fle.analysis.stats import mann_whitney, welch
+    from fle.analysis.stats import mann_whitney, welch, welch_above
+    from fle.analysis.tables import fmt, fmt_p
 
     out = Path(args.dir)
     plan = json.loads((out / "plan.json").read_text())
@@ -235,11 +232,10 @@ def cmd_report(args) -> int:
         first = both[0] if both else frames[0]  # the first evaluation both sides have
         firsts = [dict(pts)[first] for pts, _ in runs.values()]
         last3 = [sum(y for _, y in pts[-3:]) / len(pts[-3:]) for pts, _ in runs.values()]  # descriptive: less noisy
-        t, _, p_two = welch(finals, firsts)
         fps = [r for _, r in runs.values() if r]
         summary["sides"][name] = {"seeds": sorted(runs), "final": finals, "final_mean_se": _mean_se(finals),
                                   "first_frames": first, "first": firsts, "first_mean_se": _mean_se(firsts),
-                                  "above_first_p": (p_two / 2 if t > 0 else 1 - p_two / 2) if not math.isnan(t) else math.nan,
+                                  "above_first_p": welch_above(finals, firsts),
                                   "last3": last3, "last3_mean_se": _mean_se(last3),
                                   "final_frames": [pts[-1][0] for pts, _ in runs.values()],
                                   "frames_per_s": fps, "frames_per_s_mean": sum(fps) / len(fps) if fps else None}
@@ -252,10 +248,9 @@ def cmd_report(args) -> int:
     rows = ["| side | seeds | first evaluation | final evaluation (mean ± s.e.) | per seed | p above first | "
             "last 3 evaluations | frames/s (whole run) |", "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for name, s in summary["sides"].items():
-        m, e = s["final_mean_se"]
-        rows.append(f"| {name} | {len(s['seeds'])} | {_pm(*s['first_mean_se'])} at {s['first_frames']} | "
-                    f"{_pm(m, e)} | {', '.join(f'{v:.2f}' for v in s['final'])} | {s['above_first_p']:.3g} | "
-                    f"{_pm(*s['last3_mean_se'])} | {s['frames_per_s_mean']:.0f} |")
+        rows.append(f"| {name} | {len(s['seeds'])} | {fmt(*s['first_mean_se'])} at {s['first_frames']} | "
+                    f"{fmt(*s['final_mean_se'])} | {', '.join(f'{v:.2f}' for v in s['final'])} | "
+                    f"{fmt_p(s['above_first_p'])} | {fmt(*s['last3_mean_se'])} | {s['frames_per_s_mean']:.0f} |")
     rows += ["", "p above first: Welch, one-sided, final evaluation against the first one both sides have. Last 3 "
              "evaluations: each seed's mean of its last three, descriptive (one evaluation of 10 episodes is noisy)."]
     if len(summary["sides"]) == 2 and all(len(s["final"]) >= 2 for s in summary["sides"].values()):

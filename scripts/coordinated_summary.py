@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fle.analysis.plots import pyplot
-from fle.analysis.runs import band, final_value, find_runs, first_and_final, mean_between
+from fle.analysis.plots import draw_band, pyplot
+from fle.analysis.runs import final_value, find_runs, first_and_final, mean_between
 from fle.analysis.stats import adjust, compare, mean_se, welch_above
 from fle.analysis.tables import fmt, fmt_p
 from fle.cli import main as fle_main
@@ -165,12 +165,7 @@ def main() -> int:
                                        (f"train/{args.stat}", f"{args.stat} per training episode"),
                                        ("explore/corr", "cross-agent correlation of exploration")]):
         for i, (label, rs) in enumerate(arms.items()):
-            b = band(rs, "env_steps", col) if rs else None
-            if b is None:
-                continue
-            x, mean, se = b
-            ax.plot(x, mean, color=f"C{i}", label=label)
-            ax.fill_between(x, mean - se, mean + se, color=f"C{i}", alpha=0.2, linewidth=0)
+            draw_band(ax, rs, "env_steps", col, label, color=f"C{i}")
         ax.set_title(title, fontsize=9)
         ax.set_xlabel("env steps")
     axes[0].legend(fontsize=7)

@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fle.analysis.plots import pyplot
-from fle.analysis.runs import band, final_value, find_runs, first_and_final, mean_between
+from fle.analysis.plots import draw_band, pyplot
+from fle.analysis.runs import final_value, find_runs, first_and_final, mean_between
 from fle.analysis.stats import Comparison, adjust, compare, mean_se, welch_above
 from fle.analysis.tables import fmt, fmt_p
 from fle.fields import ConfigError
@@ -128,12 +128,7 @@ def plot(s: dict, arms: dict[str, list], out: Path) -> None:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for i, (label, rs) in enumerate(arms.items()):
-        b = band(rs, "env_steps", "eval/return_mean") if rs else None
-        if b is None:
-            continue
-        x, mean, se = b
-        ax.plot(x, mean, color=f"C{i}", label=label)
-        ax.fill_between(x, mean - se, mean + se, color=f"C{i}", alpha=0.2, linewidth=0)
+        draw_band(ax, rs, "env_steps", "eval/return_mean", label, color=f"C{i}")
     ax.set_xlabel("env steps")
     ax.set_ylabel("evaluation return")
     ax.set_title(f"{s['env']}, N = {s['agents']}: mean ± s.e. over seeds ({s['verdict']})", fontsize=9)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fle.analysis.runs import DIAGNOSTICS, Group, band, setting_label
+from fle.analysis.runs import DIAGNOSTICS, Group, Run, band, setting_label
 from fle.config import Config
 
 DPI = 100
@@ -33,15 +33,20 @@ def arm_styles(groups: list[Group]) -> dict[str, dict]:
             for i, a in enumerate(arms)}
 
 
+def draw_band(ax, runs: list[Run], x_name: str, y_name: str, label: str, color: str, **style) -> None:
+    """One arm's mean over its runs with a shaded ± s.e. band; nothing where no run logged y_name."""
+    b = band(runs, x_name, y_name)
+    if b is None:
+        return
+    x, mean, se = b
+    ax.plot(x, mean, label=label, color=color, **style)
+    ax.fill_between(x, mean - se, mean + se, color=color, alpha=0.2, linewidth=0)
+
+
 def draw_bands(ax, groups: list[Group], x_name: str, y_name: str, styles: dict, seeds_in_label: bool) -> None:
     for g in groups:
-        b = band(g.complete, x_name, y_name)
-        if b is None:
-            continue
-        x, mean, se = b
         label = f"{g.arm} ({len(g.complete)} seeds)" if seeds_in_label else g.arm
-        ax.plot(x, mean, label=label, **styles[g.arm])
-        ax.fill_between(x, mean - se, mean + se, color=styles[g.arm]["color"], alpha=0.2, linewidth=0)
+        draw_band(ax, g.complete, x_name, y_name, label, **styles[g.arm])
 
 
 def by_setting(groups: list[Group]) -> dict[tuple, list[Group]]:

@@ -134,7 +134,8 @@ def plot(s: dict, arms: dict[str, list], out: Path) -> None:
     ax.set_title(f"{s['env']}, N = {s['agents']}: mean ± s.e. over seeds ({s['verdict']})", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(out / f"curves_{s['env'].replace(':', '_')}_n{s['agents']}.png", dpi=110)
+    # not curves_*: `fle report` writes its own learning curves under that name in the same folder
+    fig.savefig(out / f"comparisons_{s['env'].replace(':', '_')}_n{s['agents']}.png", dpi=110)
     plt.close(fig)
 
 

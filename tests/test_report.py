@@ -803,7 +803,8 @@ def test_vmas_summary_applies_the_specs_verdict_rules(tmp_path, capsys):
     # who won is said even where the verdict's vocabulary has no word for it
     assert found[("vmas:b", 4)]["decided"] == "V3, V4: MADDPG, broadcast OU"
     assert found[("vmas:c", 2)]["decided"] == "none"
-    assert (tmp_path / "out" / "curves_vmas_a_n2.png").is_file()
+    assert (tmp_path / "out" / "comparisons_vmas_a_n2.png").is_file()
+    assert not (tmp_path / "out" / "curves_vmas_a_n2.png").exists()  # `fle report`'s name, left to it
     capsys.readouterr()
     (tmp_path / "empty").mkdir()
     assert summary.main([str(tmp_path / "empty"), "--out", str(tmp_path / "o2")]) == 2

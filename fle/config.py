@@ -85,6 +85,16 @@ class Config:
     others_actions: str = F("batch", "Other agents' actions in agent i's actor update: 'batch' (the replay "
                             "batch's) or 'policy' (recomputed from their current policies, detached, as the "
                             "authors' code; for FLE all N from the same fresh z_g).", choices=("batch", "policy"))
+    actor_q: str = F("own", "Which critics train actor i (Eq. 8): 'own', Q_i through a_i alone, the others' actions "
+                     "held (MADDPG, paper); 'all', every Q_j through every agent's fresh action, the loss "
+                     "-sum_j Q_j(s, pi_1(o_1)..pi_N(o_N)) (BenchMARL's MADDPG; others_actions is then not read). "
+                     "Joint updates only.", choices=("own", "all"))
+    target_action: str = F("target", "Actions at s' in the critic target (Eq. 7): 'target', the target actors' "
+                           "(MADDPG, paper), or 'online', the current actors' (BenchMARL's MADDPG: torchrl's "
+                           "DDPGLoss with delay_actor off).", choices=("target", "online"))
+    time_limit: str = F("truncate", "The critic target at an episode's time limit: 'truncate' bootstraps from the "
+                        "final observation (the horizon is no part of the state), 'terminate' stores the step as "
+                        "terminal, no bootstrap (BenchMARL on VMAS).", choices=("truncate", "terminate"))
     agent_updates: str = F("joint", "'joint': all agents stepped at once from one batch; 'sequential': agent 1, "
                            "then agent 2 with agent 1's updated actor, ..., each with its own batch (the "
                            "authors' loop; Algorithm 1).", choices=("joint", "sequential"))
@@ -287,6 +297,9 @@ def validate(cfg: Config) -> Config:
     if cfg.agent_updates == "sequential" and cfg.algo == "ps_ddpg":
         raise ConfigError("agent_updates: 'sequential' steps each agent's own actor in turn; ps_ddpg has one "
                           "shared actor and one shared critic: use 'joint'")
+    if cfg.actor_q == "all" and cfg.agent_updates == "sequential":
+        raise ConfigError("actor_q: 'all' differentiates every critic through every actor in one pass; "
+                          "agent_updates 'sequential' steps one actor at a time: use 'joint' or actor_q 'own'")
     if not (cfg.device in ("auto", "cpu", "cuda") or cfg.device.startswith("cuda:")):
         raise ConfigError(f"device: got {cfg.device!r}, expected auto, cpu, cuda or cuda:N")
     return cfg

@@ -272,7 +272,9 @@ class TrainLoop:
         check_finite(act, "action", c.env_steps)
         res = self.env.step(act)
         check_finite(res.obs, "observation", c.env_steps)
-        self.buffer.add(obs, act, res.reward, res.terminated, res.truncated, res.final_obs)
+        # time_limit 'terminate': the critic target stops at the horizon as at a terminal state
+        terminal = res.terminated | res.truncated if cfg.time_limit == "terminate" else res.terminated
+        self.buffer.add(obs, act, res.reward, terminal, res.truncated, res.final_obs)
         done = res.terminated | res.truncated
         self.learner.observe(res.reward, done)
         self.ep_return += res.reward.sum(1)  # team sum per episode

@@ -116,6 +116,54 @@ def test_actor_i_gradient_flows_through_its_own_action_only():
     assert g[1].abs().sum() == 0 and g[0].abs().sum() > 0
 
 
+@pytest.mark.parametrize("actor_q", ["own", "all"])
+def test_actor_q_all_trains_every_actor_on_every_critic(actor_q):
+    """``actor_q: all`` (BenchMARL's MADDPG): actor 0's first Adam step, -lr * g / (|g| + eps),
+    has the sign of -d/dtheta_0 of sum_j Q_j(s, pi(o)) written by hand, so changing critics j != 0
+    changes it; with 'own' (Eq. 8) actor 0 reads Q_0 alone and critics j != 0 leave it as it was."""
+    common = {"critic_lr": 1e-12, "grad_clip": None, "actor_q": actor_q}
+    plain, changed_critics = make("maddpg", **common), make("maddpg", **common)
+    with torch.no_grad():
+        for part in changed_critics.critic.split(changed_critics.critic.flat):
+            for v in part:
+                v[1:] += 0.5 * torch.randn_like(v[1:])
+    b = batch()
+    before = plain.actor.flat.detach().clone()
+    q_all = plain.q(plain.critic, b.obs, plain.actor(b.obs))
+    want = torch.autograd.grad(-q_all.mean(0).sum(), plain.actor.flat)[0] if actor_q == "all" else None
+    plain.update(b)
+    changed_critics.update(batch())
+    step0 = plain.actor.split(plain.actor.flat - before)[0][0]  # first layer's weights, [agent, in, out]
+    other0 = changed_critics.actor.split(changed_critics.actor.flat - before)[0][0]
+    if actor_q == "own":
+        assert torch.equal(step0[0], other0[0])
+        return
+    g0 = plain.actor.split(want)[0][0]
+    big = g0.abs() > 1e-6
+    assert big.any() and torch.equal(torch.sign(step0[big]), -torch.sign(g0[big]))
+    assert not torch.allclose(step0[0], other0[0])
+
+
+def test_actor_q_all_refuses_sequential_updates():
+    from fle.fields import ConfigError
+    with pytest.raises(ConfigError, match="actor_q"):
+        make("maddpg", actor_q="all", agent_updates="sequential")
+
+
+@pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
+@pytest.mark.parametrize("target_action", ["target", "online"])
+def test_critic_target_reads_the_actors_target_action_names(target_action, agent_updates):
+    """Perturbing the target actors moves the critic target with 'target' (MADDPG) and leaves it
+    exactly as it was with 'online' (BenchMARL's: the current actors act at s')."""
+    common = {"target_action": target_action, "agent_updates": agent_updates, "agent_batch": "shared"}
+    plain, moved = make("maddpg", **common), make("maddpg", **common)
+    with torch.no_grad():
+        for p in moved.actor_target.parameters():
+            p.add_(0.5 * torch.randn_like(p))
+    same = plain.update(batch())["q/target"] == moved.update(batch())["q/target"]
+    assert same == (target_action == "online")
+
+
 def reference_q(critic, x):
     """Critic i on its own [B, in] input, written as a plain MLP from the same weights."""
     outs = []

@@ -93,9 +93,9 @@ def script(steps):
     return flags
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "fle"])
-def test_buffer_receives_each_transition_with_its_own_flags(monkeypatch, algo):
-    loop, env = make_loop(monkeypatch, algo)
+@pytest.mark.parametrize("algo,time_limit", [("maddpg", "truncate"), ("fle", "truncate"), ("maddpg", "terminate")])
+def test_buffer_receives_each_transition_with_its_own_flags(monkeypatch, algo, time_limit):
+    loop, env = make_loop(monkeypatch, algo, time_limit=time_limit)
     steps = 60
     run(loop, env, steps)
     flags = script(steps)
@@ -105,16 +105,17 @@ def test_buffer_receives_each_transition_with_its_own_flags(monkeypatch, algo):
                                              b.done.numpy()):
         t, e = int(round(obs[0, 0] * 1000)), int(round(obs[0, 1] * 10))
         term, trunc = flags[t][0][e], flags[t][1][e]
-        assert done == float(term), (t, e)  # only a termination stops the bootstrap (Eq. 7)
+        # only a termination stops the bootstrap (Eq. 7), and a time limit with time_limit 'terminate'
+        assert done == float(term or (trunc and time_limit == "terminate")), (t, e)
         assert np.array_equal(act, env.actions[t][e])  # the action the env actually received
         assert np.allclose(rew, [0.1 * (t + 1) + e + 0.01 * i for i in range(N)])
-        if trunc and not term:  # bootstrap from the final observation, not the next episode's first
+        if trunc and not done:  # bootstrap from the final observation, not the next episode's first
             assert np.allclose(next_obs, -obs_at(t + 1, e, flags) - 1.0)
             seen_trunc += 1
-        elif not term:
+        elif not done:
             assert np.allclose(next_obs, obs_at(t + 1, e, flags))
         seen_term += int(term)
-    assert seen_term > 0 and seen_trunc > 0
+    assert seen_term > 0 and (seen_trunc > 0) == (time_limit == "truncate")
 
 
 def obs_at(t, e, flags):

@@ -324,7 +324,7 @@ class MADDPG(nn.Module):
 
         # Critic, Eq. 7. The target is computed without gradient from the target networks.
         with torch.no_grad():
-            next_act = self.policy(batch.next_obs, target=True).action
+            next_act = self.policy(batch.next_obs, target=cfg.target_action == "target").action
             q_next = self.q(self.critic_target, batch.next_obs, next_act)
         q = self.q(self.critic, batch.obs, batch.act)
         c = self.critic_step(q, q_next, reward, batch.done)
@@ -333,10 +333,13 @@ class MADDPG(nn.Module):
         # frozen so that this backward pass computes no critic weight gradients.
         self.critic.requires_grad_(False)
         out = self.policy(batch.obs, update=True)
-        # The others' actions: the batch's, or their current policies' (detached: Q_i's gradient
-        # reaches the policy through a_i only, either way)
-        partners = batch.act if cfg.others_actions == "batch" else out.action.detach()
-        q_pi = self.q_own(batch.obs, partners, out.action)
+        if cfg.actor_q == "all":  # every Q_j at the fresh joint action: its gradient reaches every actor
+            q_pi = self.q(self.critic, batch.obs, out.action)
+        else:
+            # The others' actions: the batch's, or their current policies' (detached: Q_i's gradient
+            # reaches the policy through a_i only, either way)
+            partners = batch.act if cfg.others_actions == "batch" else out.action.detach()
+            q_pi = self.q_own(batch.obs, partners, out.action)
         loss, actor_value, extra_logs = self.actor_objective(out, q_pi, batch.obs, None, None)
         self.actor_opt.zero_grad(set_to_none=True)
         loss.backward()

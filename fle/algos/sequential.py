@@ -60,7 +60,7 @@ def update_sequential(learner: SequentialLearner, batch, reward_moments=None) ->
     reward = learner.normalised_reward(batch.rew, reward_moments)
     # Critic, Eq. 7. The target is computed without gradient from the target networks.
     with torch.no_grad():
-        next_act = learner.policy(batch.next_obs, target=True).action
+        next_act = learner.policy(batch.next_obs, target=cfg.target_action == "target").action
     if own:  # critic i on batch i: group-major inputs, one per critic
         with torch.no_grad():
             q_next = learner.q_per_batch(learner.critic_target, batch.next_obs, next_act)

@@ -273,6 +273,116 @@ def cmd_report(args) -> int:
     return 0
 
 
+def _variant_settings(run: Path, base: dict) -> str:
+    """What a run of a variant changes in the study's matched settings, as ``key=value`` pairs
+    (its seed and where it went aside): a variant is named by what it sets, not by its folder."""
+    from fle.algos import unread
+    from fle.config import build_config, identity, to_dict
+    from fle.runs import run_settings
+
+    mine, _ = run_settings(yaml.safe_load((run / "config.yaml").read_text()))
+    a, b = (to_dict(build_config(c)) for c in (base, mine))
+    a, b = identity(a, unread(a["algo"])), identity(b, unread(b["algo"]))
+    return ",".join(f"{k}={b[k]}" for k in sorted(b) if k != "seed" and b[k] != a.get(k)) or "(as matched)"
+
+
+def cmd_variants(args) -> int:
+    """Our side rerun with settings changed (diagnostics of a gap): every ``DIR/fle_*/s<seed>``
+    folder of complete runs is one variant, named by the settings its runs change. Each variant's
+    final evaluation against our matched side (``DIR/fle``) and against BenchMARL's, Welch and
+    Mann-Whitney, two-sided, each family Holm-corrected over the variants."""
+    from fle.analysis.plots import pyplot
+    from fle.analysis.stats import holm, mann_whitney, welch
+    from fle.analysis.tables import fmt, fmt_p
+
+    out = Path(args.dir)
+    plan = json.loads((out / "plan.json").read_text())
+    base = yaml.safe_load((out / "fle_config.yaml").read_text())
+
+    def ours(folder: Path) -> dict[int, Path]:
+        return {int(r.name[1:]): r for r in sorted(folder.glob("s*")) if r.name[1:].isdigit() and _complete_ours(r)}
+
+    arms: dict[str, dict] = {}
+    theirs = {}
+    for seed in plan["seeds"]:
+        f = out / "benchmarl" / f"s{seed}.json"
+        if _complete_benchmarl(f):
+            theirs[seed] = [(e["frames"], e["return_mean"]) for e in json.loads(f.read_text())["evals"]]
+    if len(theirs) < 2 or len(ours(out / "fle")) < 2:
+        raise ConfigError(f"{out} needs at least 2 complete seeds of BenchMARL's side and of ours (fle/)")
+    arms["BenchMARL"] = {"folder": "benchmarl", "curves": theirs, "q": {}}
+    for folder in [out / "fle", *sorted(p for p in out.glob("fle_*") if p.is_dir())]:
+        runs = ours(folder)
+        if not runs:
+            continue
+        names = {_variant_settings(r, base) for r in runs.values()}
+        if len(names) > 1:
+            raise ConfigError(f"{folder}: its runs change different settings ({'; '.join(sorted(names))}); one "
+                              "variant per folder")
+        from fle.analysis.runs import curve, read_run
+        curves, q = {}, {}
+        for seed, r in runs.items():
+            curves[seed] = _ours_curve(r)[0]
+            steps, qs = curve(read_run(r), "env_steps", "q/pred")
+            q[seed] = float(qs[-1]) if len(qs) else math.nan
+        arms[names.pop() if folder.name != "fle" else "fle (as matched)"] = {"folder": folder.name, "curves": curves,
+                                                                           "q": q}
+    common = set.intersection(*(set(f for f, _ in p) for a in arms.values() for p in a["curves"].values()))
+    first = min(common) if common else None  # the first evaluation every run has
+    for a in arms.values():
+        pts = a["curves"].values()
+        a["final"] = [p[-1][1] for p in pts]
+        a["first"] = [dict(p)[first] for p in pts] if first is not None else []
+        a["last3"] = [sum(y for _, y in p[-3:]) / len(p[-3:]) for p in pts]
+    variants = [k for k in arms if k not in ("BenchMARL", "fle (as matched)")]
+    tests = {}
+    for ref in ("fle (as matched)", "BenchMARL"):
+        pw = [welch(arms[v]["final"], arms[ref]["final"])[2] for v in variants]
+        pm = [mann_whitney(arms[v]["final"], arms[ref]["final"])[1] for v in variants]
+        tests[ref] = {v: {"welch_p": w, "mann_whitney_p": m, "holm_welch": hw, "holm_mw": hm}
+                      for v, w, m, hw, hm in zip(variants, pw, pm, holm(pw), holm(pm))}
+    rows = [f"vmas:{plan['task']}, N = {plan['agents']}, {plan['frames']:,} frames: our MADDPG with BenchMARL's "
+            "settings, each variant changing what its name says.", "",
+            f"| arm | folder | seeds | first evaluation ({first:,} frames) | final (mean ± s.e.) | per seed | last 3 evaluations | "
+            "final q/pred per seed | vs ours as matched: Welch, MW (Holm) | vs BenchMARL: Welch, MW (Holm) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for name, a in arms.items():
+        def cell(ref):
+            t = tests[ref].get(name)
+            if t is None:
+                return ""
+            return (f"{fmt_p(t['welch_p'])}, {fmt_p(t['mann_whitney_p'])} ({fmt_p(t['holm_welch'])}, "
+                    f"{fmt_p(t['holm_mw'])})")
+        qs = ", ".join(f"{a['q'][s]:.1f}" for s in sorted(a["q"])) if a["q"] else ""
+        rows.append(f"| {name} | {a['folder']} | {len(a['final'])} | {fmt(*_mean_se(a['first']))} | "
+                    f"{fmt(*_mean_se(a['final']))} | {', '.join(f'{v:.1f}' for v in a['final'])} | "
+                    f"{fmt(*_mean_se(a['last3']))} | {qs} | {cell('fle (as matched)')} | {cell('BenchMARL')} |")
+    rows += ["", "Tests: the final evaluation, two-sided; Holm over the variants within each column's family. With "
+             "3 seeds a side the exact Mann-Whitney p is never below 0.1. Last 3 evaluations: each seed's mean of "
+             "its last three, descriptive."]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for name, a in arms.items():
+        frames = sorted(set.intersection(*(set(f for f, _ in p) for p in a["curves"].values())))
+        ms = [_mean_se([dict(p)[f] for p in a["curves"].values()]) for f in frames]
+        m, se = [x[0] for x in ms], [0.0 if math.isnan(x[1]) else x[1] for x in ms]
+        ax.plot(frames, m, label=f"{name} ({len(a['final'])} seeds)", lw=2.5 if name == "BenchMARL" else 1.5)
+        ax.fill_between(frames, [x - y for x, y in zip(m, se)], [x + y for x, y in zip(m, se)], alpha=0.15)
+    ax.set_xlabel("frames (env steps over all copies)")
+    ax.set_ylabel("evaluation return (team, 10 episodes)")
+    ax.set_title(f"vmas:{plan['task']}, N = {plan['agents']}: our MADDPG's variants and BenchMARL's")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "variants.png", dpi=120)
+    (out / "variants.md").write_text("\n".join(rows) + "\n")
+    (out / "variants.json").write_text(json.dumps(
+        {"arms": {k: {kk: vv for kk, vv in a.items() if kk != "curves"} for k, a in arms.items()},
+         "curves": {k: {str(s): p for s, p in a["curves"].items()} for k, a in arms.items()}, "tests": tests},
+        indent=1))
+    print("\n".join(rows))
+    return 0
+
+
 def build_parser() -> ArgParser:
     p = ArgParser(prog="learn_benchmarl.py", description="MADDPG learning side by side with BenchMARL's on VMAS.")
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -288,12 +398,15 @@ def build_parser() -> ArgParser:
     r.add_argument("--out", required=True, help="the study's folder")
     rep = sub.add_parser("report", help="curves, finals and frames/s of a study's folder")
     rep.add_argument("dir")
+    var = sub.add_parser("variants", help="our side's variants (DIR/fle_*/s<seed>) against our matched side and "
+                         "BenchMARL's")
+    var.add_argument("dir")
     return p
 
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
-    return cmd_run(args) if args.cmd == "run" else cmd_report(args)
+    return {"run": cmd_run, "report": cmd_report, "variants": cmd_variants}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -193,3 +193,40 @@ def test_learning_side_by_side_report_reads_both_sides(tmp_path, monkeypatch):
     assert theirs["above_first_p"] == 0.5  # final against itself: t = 0
     assert s["frames_per_s_ratio"] == pytest.approx(250.0 / 100.5)
     assert (tmp_path / "curves.png").stat().st_size > 0 and "Welch p" in (tmp_path / "report.md").read_text()
+
+
+def test_learning_side_by_side_variants_are_named_by_what_they_change(tmp_path, monkeypatch):
+    from fle.analysis.stats import mann_whitney, welch
+
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    base = "env: vmas:balance\nagents: 4\nalgo: maddpg\nrecipe: text\ngamma: 0.99\n"
+    (tmp_path / "plan.json").write_text(json.dumps({"task": "balance", "agents": 4, "frames": 12000,
+                                                    "seeds": [0, 1, 2], "not_matched": []}))
+    (tmp_path / "fle_config.yaml").write_text(base)
+    (tmp_path / "benchmarl").mkdir()
+    finals = {"benchmarl": (5.0, 7.0, 9.0), "fle": (1.0, 2.0, 4.0), "fle_x": (3.0, 8.0, 10.0)}
+    for seed in range(3):
+        evals = [{"frames": 6000, "return_mean": -9.0}, {"frames": 12000, "return_mean": finals["benchmarl"][seed]}]
+        (tmp_path / "benchmarl" / f"s{seed}.json").write_text(json.dumps({"complete": True, "evals": evals,
+                                                                          "frames_per_s": 100.0}))
+        for folder, extra in (("fle", ""), ("fle_x", "time_limit: terminate\nactor_q: all\n")):
+            run = tmp_path / folder / f"s{seed}"
+            run.mkdir(parents=True)
+            (run / "run.json").write_text(json.dumps({"status": "complete"}))
+            (run / "config.yaml").write_text(base + extra + f"seed: {seed}\nout: runs/{folder}/s{seed}\n")
+            (run / "metrics.csv").write_text("env_steps,wall_s,eval/return_mean,q/pred\n6000,30,-8,0.5\n"
+                                             f"12000,60,{finals[folder][seed]},{seed + 0.25}\n")
+    assert learn.main(["variants", str(tmp_path)]) == 0
+    doc = json.loads((tmp_path / "variants.json").read_text())
+    assert set(doc["arms"]) == {"BenchMARL", "fle (as matched)", "actor_q=all,time_limit=terminate"}
+    arm = doc["arms"]["actor_q=all,time_limit=terminate"]
+    assert arm["final"] == [3.0, 8.0, 10.0] and arm["first"] == [-8.0] * 3 and arm["q"]["2"] == 2.25
+    t = doc["tests"]["BenchMARL"]["actor_q=all,time_limit=terminate"]
+    assert t["welch_p"] == pytest.approx(welch([3.0, 8.0, 10.0], [5.0, 7.0, 9.0])[2])
+    assert t["mann_whitney_p"] == pytest.approx(mann_whitney([3.0, 8.0, 10.0], [5.0, 7.0, 9.0])[1])
+    assert t["holm_welch"] == t["welch_p"]  # one variant: a family of one
+    assert "actor_q=all,time_limit=terminate | fle_x | 3" in (tmp_path / "variants.md").read_text()
+    # one folder, two different changes: refused
+    (tmp_path / "fle_x" / "s2" / "config.yaml").write_text(base + "time_limit: terminate\nseed: 2\n")
+    with pytest.raises(ConfigError, match="fle_x: its runs change different settings"):
+        learn.main(["variants", str(tmp_path)])

@@ -129,13 +129,49 @@ def test_degenerate_terrain_is_refused():
         make_env("multiwalker", 2, terrain_length=20)
 
 
-def rollout(vec, steps, seed=0):
+def rollout(vec, steps, seed=0, stats=False):
     rng = np.random.default_rng(seed)
     out = []
     for _ in range(steps):
         r = vec.step(rng.uniform(-1, 1, (vec.n_envs, vec.n_agents, vec.act_dim)).astype(np.float32))
-        out.append((r.obs.copy(), r.reward.copy(), r.terminated.copy(), r.truncated.copy()))
+        out.append((r.obs.copy(), r.reward.copy(), r.terminated.copy(), r.truncated.copy())
+                   + ((np.stack([r.episode_stats[k] for k in ("course", "fell", "dropped")]),) if stats else ()))
     return out
+
+
+@pytest.mark.parametrize("max_cycles", [300, 25])
+def test_episode_stats_say_how_far_the_package_went_and_how_the_episode_ended(max_cycles):
+    """``course`` by hand: the package's x at the episode's last step, from PettingZoo's start
+    (the mean of the walkers' start x: 20 / 2 terrain steps of 14 / 30 plus each walker's
+    separation) to its finish line ((terrain_length - 10) terrain steps); ``fell`` and ``dropped``
+    from the simulation at that step."""
+    vec = make_vec_env("multiwalker", 2, n_envs=1, seed=2, preset="paper", max_cycles=max_cycles)
+    vec.reset(seed=2)
+    sim, seen = vec._sims[0], []
+    step_one = vec._step_one
+
+    def spy(k, action):
+        out = step_one(k, action)
+        seen.append((sim.package.position.x, any(sim.fallen_walkers), sim.game_over or sim.package.position.x < 0))
+        return out
+
+    vec._step_one = spy
+    step, sep = 14 / 30, 10  # TERRAIN_STEP, WALKER_SEPERATION (in terrain steps)
+    start = np.mean([step * 20 / 2 + sep * i * step for i in range(2)])
+    finish = (sim.terrain_length - 10) * step
+    rng = np.random.default_rng(0)
+    ends = 0
+    for _ in range(400):
+        r = vec.step(rng.uniform(-1, 1, (1, 2, vec.act_dim)).astype(np.float32))
+        if r.terminated[0] or r.truncated[0]:
+            x, fell, dropped = seen[-1]
+            assert r.episode_stats["course"][0] == pytest.approx((x - start) / (finish - start), rel=1e-5)
+            assert (r.episode_stats["fell"][0], r.episode_stats["dropped"][0]) == (float(fell), float(dropped))
+            # a truncation is the time limit: nobody fell and the package is up
+            assert not r.truncated[0] or (not fell and not dropped)
+            assert r.terminated[0] or max_cycles == 25
+            ends += 1
+    assert ends >= 2
 
 
 def test_state_dict_rebuilds_the_batch_exactly():
@@ -155,7 +191,7 @@ def test_worker_processes_give_the_same_batch():
     local, workers = make_train_env(cfg, 3, 7, workers=0), make_train_env(cfg, 3, 7, workers=2)
     try:
         assert np.array_equal(local.reset(seed=7), workers.reset(seed=7))
-        for x, y in zip(rollout(local, 45), rollout(workers, 45)):
+        for x, y in zip(rollout(local, 45, stats=True), rollout(workers, 45, stats=True)):
             for u, v in zip(x, y):
                 assert np.array_equal(u, v)
         state = workers.state_dict()

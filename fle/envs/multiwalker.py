@@ -205,6 +205,11 @@ class MultiWalkerAdapter(BaseParallelWrapper):
         return self.env.state()
 
 
+# PettingZoo's course (multiwalker_base.py): terrain steps of 14 / SCALE, the last TERRAIN_GRASS of
+# them past the finish line.
+TERRAIN_STEP, TERRAIN_GRASS = 14 / 30.0, 10
+
+
 class MultiWalkerVec(PettingZooVec):
     """Multi-Walker copies stepped through PettingZoo's simulation object itself
     (``multiwalker_base.MultiWalkerEnv``, the ``env`` inside its AEC ``raw_env``), with the same
@@ -214,7 +219,14 @@ class MultiWalkerVec(PettingZooVec):
     (profiled); training collects millions of steps. The simulation object is the same in v9 and
     v10, so this path needs no release check. Resets still go through the ParallelEnv, and
     tests/test_multiwalker.py checks that both paths give identical episodes (time limits,
-    falls and the agent id included)."""
+    falls and the agent id included).
+
+    Each finished episode's task statistics, whatever the reward: ``course``, the share of the
+    course from the package's start to the finish line that the package travelled (1 at the
+    finish, negative backwards), and whether it ended with a walker fallen (``fell``) or the
+    package dropped (``dropped``)."""
+
+    episode_stat_names = ("course", "fell", "dropped")
 
     def __init__(self, settings: MultiWalkerSettings, n_agents: int, n_envs: int, seed: int | None,
                  first_index: int = 0):
@@ -222,6 +234,20 @@ class MultiWalkerVec(PettingZooVec):
         self._sims = [env.unwrapped.env for env in self.envs]
         self._terms = [env.reward_terms for env in self.envs]  # reset by the adapter's reset
         self._ids = np.eye(n_agents, dtype=np.float32) if settings.agent_id else None
+        self._ended = np.zeros((n_envs, len(self.episode_stat_names)), np.float32)
+
+    def step(self, actions: np.ndarray):
+        res = super().step(actions)
+        res.episode_stats = {k: self._ended[:, j].copy() for j, k in enumerate(self.episode_stat_names)}
+        return res
+
+    def _episode_end(self, k: int) -> None:
+        sim = self._sims[k]
+        start = float(np.mean(sim.start_x))  # where PettingZoo places the package
+        finish = (sim.terrain_length - TERRAIN_GRASS) * TERRAIN_STEP
+        x = sim.package.position.x
+        self._ended[k] = ((x - start) / (finish - start), float(np.any(sim.fallen_walkers)),
+                          float(sim.game_over or x < 0))
 
     def _step_one(self, k: int, action: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool, bool]:
         sim, n = self._sims[k], self.n_agents
@@ -235,8 +261,12 @@ class MultiWalkerVec(PettingZooVec):
             rew = rew + self._terms[k].after_step(sim)
         rew = rew.astype(np.float32)
         if any(sim.last_dones):
+            self._episode_end(k)
             return obs, rew, True, False  # a walker's own episode ended, at the time limit too
-        return obs, rew, False, sim.frames >= sim.max_cycles  # the time limit: a truncation
+        truncated = sim.frames >= sim.max_cycles  # the time limit: a truncation
+        if truncated:
+            self._episode_end(k)
+        return obs, rew, False, truncated
 
 
 def _multiwalker_module():

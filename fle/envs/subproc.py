@@ -23,12 +23,12 @@ def _worker(conn, env_name: str, settings: dict, n_agents: int, n_envs: int, see
     spec = get_env_spec(env_name)
     s = settings if spec.settings is None else coerce_fields(spec.settings, settings)
     vec = spec.make_vec(s, n_agents, n_envs, seed, first_index=first_index)
-    conn.send((vec.obs_dim, vec.act_dim, vec.possible_agents))
+    conn.send((vec.obs_dim, vec.act_dim, vec.possible_agents, tuple(vec.episode_stat_names)))
     while True:
         cmd, arg = conn.recv()
         if cmd == "step":
             r = vec.step(arg)
-            conn.send((r.obs, r.reward, r.terminated, r.truncated, r.final_obs))
+            conn.send((r.obs, r.reward, r.terminated, r.truncated, r.final_obs, r.episode_stats))
         elif cmd == "reset":
             conn.send(vec.reset(arg))
         elif cmd == "state":
@@ -58,7 +58,7 @@ class SubprocVec(VecEnv):
             self.conns.append(parent)
             self.procs.append(p)
         replies = [c.recv() for c in self.conns]
-        self.obs_dim, self.act_dim, self._agents = replies[0]
+        self.obs_dim, self.act_dim, self._agents, self.episode_stat_names = replies[0]
         self.n_envs, self.n_agents = n_envs, n_agents
 
     @property
@@ -74,7 +74,8 @@ class SubprocVec(VecEnv):
         for c, (a, b) in zip(self.conns, self.chunks):
             c.send(("step", actions[a:b]))
         parts = [c.recv() for c in self.conns]  # workers step concurrently
-        return StepResult(*(np.concatenate([p[i] for p in parts]) for i in range(5)))
+        stats = {k: np.concatenate([p[5][k] for p in parts]) for k in self.episode_stat_names}
+        return StepResult(*(np.concatenate([p[i] for p in parts]) for i in range(5)), episode_stats=stats)
 
     def state_dict(self) -> dict:
         for c in self.conns:

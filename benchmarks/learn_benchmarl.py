@@ -36,14 +36,6 @@ WORKER = Path(__file__).resolve().with_name("benchmarl_learn_worker.py")
 FRAMES_PER_BATCH = 6000  # BenchMARL's off_policy_collected_frames_per_batch (its yaml default)
 
 NOT_MATCHED = (
-    ("actor loss", "BenchMARL (torchrl's DDPGLoss on the group): -mean_i Q_i(s, pi_1(o_1)..pi_N(o_N)), every "
-     "agent's action from its current policy and the gradient of every Q_i reaching every actor",
-     "ours (MADDPG, Eq. 2 of Lowe et al.): actor i maximises Q_i with the other agents' actions from the batch"),
-    ("target action", "BenchMARL: the online actor's action at the next state (DDPGLoss delay_actor=False), "
-     "the target critic", "ours: the target actor's, the target critic"),
-    ("time limit", "BenchMARL (torchrl's VmasEnv with max_steps): the horizon sets terminated, so the last "
-     "step's target has no bootstrap", "ours: the horizon is a truncation, the target bootstraps from the "
-     "final observation"),
     ("loss reduction", "BenchMARL: each loss a mean over the batch and the agents", "ours: a mean over the batch, "
      "summed over the agents, so every gradient is N times BenchMARL's; Adam is invariant to that scale (but for "
      "its eps), and the clipping norm is set to N x 5 to clip where BenchMARL does"),
@@ -96,6 +88,10 @@ def matched_config(task: str, agents: int, frames: int, eval_interval: int, task
         # over agents where BenchMARL's are averaged, so our gradients are N times larger
         "grad_clip": 5.0 * agents, "grad_clip_scope": "global",
         "reward_norm": False,                                     # BenchMARL does not normalise rewards
+        # torchrl's DDPGLoss on the group: the actors on -mean_i Q_i(s, pi_1(o_1)..pi_N(o_N)), every
+        # action fresh, so every Q_i's gradient reaches every actor; the online actors' actions at s'
+        # (delay_actor off); torchrl's VmasEnv marks the horizon terminated (no bootstrap there)
+        "actor_q": "all", "target_action": "online", "time_limit": "terminate",
         # AdditiveGaussianModule: sigma * N(0, 1), sigma 0.8 -> 0.01 over a third of the frames
         "ou_theta": 1.0, "ou_sigma": 0.8, "ou_sigma_end": 0.01, "ou_anneal_steps": frames // 3,
         "eval_every": eval_interval, "eval_episodes": 10, "eval_modes": "primary",  # deterministic actions

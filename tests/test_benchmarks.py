@@ -145,6 +145,8 @@ def test_learning_side_by_side_matches_benchmarls_schedule(monkeypatch):
     assert (cfg.gamma, cfg.tau, cfg.actor_lr, cfg.critic_lr, cfg.reward_norm) == (0.99, 0.005, 5e-5, 5e-5, False)
     # our losses sum over the 4 agents where BenchMARL's average: the same clip is 4 x 5
     assert (cfg.grad_clip, cfg.grad_clip_scope) == (20.0, "global")
+    # torchrl's DDPGLoss and VmasEnv, as BenchMARL runs them
+    assert (cfg.actor_q, cfg.target_action, cfg.time_limit) == ("all", "online", "terminate")
 
 
 def test_learning_side_by_side_refuses_actions_beyond_the_unit_box(monkeypatch):

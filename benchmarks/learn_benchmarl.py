@@ -118,7 +118,8 @@ def check_action_range(task: str, agents: int, task_config: dict) -> None:
 def _run_benchmarl(out: Path, task: str, agents: int, frames: int, eval_interval: int, seed: int, threads: int) -> None:
     py = benchmarl_ref.ensure_benchmarl_venv()
     settings = {"task": task, "n_agents": agents, "frames": frames, "eval_interval": eval_interval,
-                "eval_episodes": 10, "seed": seed, "threads": threads, "share_params": False, "out": str(out)}
+                "eval_episodes": 10, "seed": seed, "threads": threads, "share_params": False,
+                "out": str(out.resolve())}  # the worker runs in a folder of its own
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="benchmarl-learn-") as cwd:
         env = {**refenv.isolated_env(), "TQDM_DISABLE": "1"}
@@ -186,6 +187,14 @@ def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
     logged, wall = curve(r, "env_steps", "wall_s")
     points = [(int(x), float(y)) for x, y in zip(steps, returns)]
     return points, (float(logged[-1] / wall[-1]) if len(wall) and wall[-1] else None)
+
+
+def _mw_floor(n: int, m: int) -> str:
+    """What the exact two-sided Mann-Whitney test can show with n and m seeds: its smallest p,
+    every one of one side above every one of the other, is 2 / C(n + m, n)."""
+    if min(n, m) < 1:
+        return ""
+    return f"With {n} and {m} seeds the exact two-sided Mann-Whitney p is never below {2 / math.comb(n + m, n):.3g}."
 
 
 def _mean_se(values: list[float]) -> tuple[float, float]:
@@ -260,8 +269,7 @@ def cmd_report(args) -> int:
         summary["frames_per_s_ratio"] = ratio
         rows += ["", f"fle − BenchMARL, final evaluation: Welch p = {p_w:.3g}, Mann-Whitney p = {p_mw:.3g} (two-sided); "
                  f"last 3 evaluations (descriptive): Welch p = {p_last3:.3g}; "
-                 f"frames per second, fle / BenchMARL: {ratio:.2f}x. With 3 seeds a side the exact two-sided "
-                 "Mann-Whitney p is never below 0.1: a difference needs more seeds to show."]
+                 f"frames per second, fle / BenchMARL: {ratio:.2f}x. {_mw_floor(len(a), len(b))}"]
     rows += ["", "Not matched:", ""] + [f"- {what}: {a}; {b}." for what, a, b in plan["not_matched"]]
     (out / "report.md").write_text("\n".join(rows) + "\n")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
@@ -353,9 +361,11 @@ def cmd_variants(args) -> int:
         rows.append(f"| {name} | {a['folder']} | {len(a['final'])} | {fmt(*_mean_se(a['first']))} | "
                     f"{fmt(*_mean_se(a['final']))} | {', '.join(f'{v:.1f}' for v in a['final'])} | "
                     f"{fmt(*_mean_se(a['last3']))} | {qs} | {cell('fle (as matched)')} | {cell('BenchMARL')} |")
-    rows += ["", "Tests: the final evaluation, two-sided; Holm over the variants within each column's family. With "
-             "3 seeds a side the exact Mann-Whitney p is never below 0.1. Last 3 evaluations: each seed's mean of "
-             "its last three, descriptive."]
+    floors = sorted({_mw_floor(len(arms[v]["final"]), len(arms[ref]["final"])) for v in variants
+                     if len(arms[v]["final"]) > 1
+                     for ref in ("fle (as matched)", "BenchMARL")})
+    rows += ["", "Tests: the final evaluation, two-sided; Holm over the variants within each column's family. "
+             + " ".join(floors) + " Last 3 evaluations: each seed's mean of its last three, descriptive."]
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name, a in arms.items():

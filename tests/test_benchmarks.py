@@ -232,3 +232,20 @@ def test_learning_side_by_side_variants_are_named_by_what_they_change(tmp_path, 
     (tmp_path / "fle_x" / "s2" / "config.yaml").write_text(base + "time_limit: terminate\nseed: 2\n")
     with pytest.raises(ConfigError, match="fle_x: its runs change different settings"):
         learn.main(["variants", str(tmp_path)])
+
+
+def test_learning_side_by_side_gives_benchmarls_worker_an_absolute_record_path(tmp_path, monkeypatch):
+    """BenchMARL's worker runs in a temporary folder of its own, so a relative ``--out`` must
+    reach it resolved (it wrote nowhere before: 'No such file or directory')."""
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    seen = {}
+
+    def fake_run(cmd, **kwargs):
+        seen.update(json.loads(cmd[-1]))
+        return subprocess.CompletedProcess(cmd, 0, "", "")
+
+    monkeypatch.setattr(learn.benchmarl_ref, "ensure_benchmarl_venv", lambda: Path(sys.executable))
+    monkeypatch.setattr(learn.subprocess, "run", fake_run)
+    monkeypatch.chdir(tmp_path)
+    learn._run_benchmarl(Path("study") / "benchmarl" / "s3.json", "balance", 4, 12000, 6000, 3, 1)
+    assert seen["out"] == str(tmp_path / "study" / "benchmarl" / "s3.json") and Path(seen["out"]).is_absolute()

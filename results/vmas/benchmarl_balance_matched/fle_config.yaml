@@ -1,0 +1,45 @@
+env: vmas:balance
+agents: 4
+algo: maddpg
+recipe: text
+device: cpu
+steps: 180000
+n_envs: 10
+update_every: 600
+updates_per_round: 1000
+batch_size: 128
+learning_starts: 6000
+buffer_size: 1000000
+actor_hidden:
+- 256
+- 256
+critic_hidden:
+- 256
+- 256
+activation: tanh
+init: torch
+actor_lr: 5.0e-05
+critic_lr: 5.0e-05
+gamma: 0.99
+tau: 0.005
+grad_clip: 20.0
+grad_clip_scope: global
+reward_norm: false
+actor_q: all
+target_action: online
+time_limit: terminate
+ou_theta: 1.0
+ou_sigma: 0.8
+ou_sigma_end: 0.01
+ou_anneal_steps: 60000
+eval_every: 18000
+eval_episodes: 10
+eval_modes: primary
+log_every: 6000
+checkpoint_every: 180000
+torch_threads: 1
+env_settings:
+  max_steps: 100
+  random_package_pos_on_line: true
+  package_mass: 5
+  device: cpu

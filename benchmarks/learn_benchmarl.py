@@ -372,7 +372,8 @@ def cmd_variants(args) -> int:
         frames = sorted(set.intersection(*(set(f for f, _ in p) for p in a["curves"].values())))
         ms = [_mean_se([dict(p)[f] for p in a["curves"].values()]) for f in frames]
         m, se = [x[0] for x in ms], [0.0 if math.isnan(x[1]) else x[1] for x in ms]
-        ax.plot(frames, m, label=f"{name} ({len(a['final'])} seeds)", lw=2.5 if name == "BenchMARL" else 1.5)
+        n = len(a["final"])
+        ax.plot(frames, m, label=f"{name} ({n} seed{'s' if n != 1 else ''})", lw=2.5 if name == "BenchMARL" else 1.5)
         ax.fill_between(frames, [x - y for x, y in zip(m, se)], [x + y for x, y in zip(m, se)], alpha=0.15)
     ax.set_xlabel("frames (env steps over all copies)")
     ax.set_ylabel("evaluation return (team, 10 episodes)")

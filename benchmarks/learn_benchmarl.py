@@ -189,6 +189,22 @@ def _ours_curve(run: Path) -> tuple[list[tuple[int, float]], float | None]:
     return points, (float(logged[-1] / wall[-1]) if len(wall) and wall[-1] else None)
 
 
+def _draw_band(ax, curves: list[list[tuple[int, float]]], label: str, alpha: float, **style) -> list[int]:
+    """One side's or variant's evaluations, mean ± s.e. over its seeds at the frames every seed has
+    (returned); a single seed draws no band."""
+    frames = sorted(set.intersection(*(set(f for f, _ in pts) for pts in curves)))
+    ms = [_mean_se([dict(pts)[f] for pts in curves]) for f in frames]
+    m, se = [x[0] for x in ms], [0.0 if math.isnan(x[1]) else x[1] for x in ms]
+    ax.plot(frames, m, label=label, **style)
+    ax.fill_between(frames, [x - y for x, y in zip(m, se)], [x + y for x, y in zip(m, se)], alpha=alpha)
+    return frames
+
+
+def _last3(points: list[tuple[int, float]]) -> float:
+    """A seed's mean of its last three evaluations."""
+    return sum(y for _, y in points[-3:]) / len(points[-3:])
+
+
 def _mw_floor(n: int, m: int) -> str:
     """What the exact two-sided Mann-Whitney test can show with n and m seeds: its smallest p,
     every one of one side above every one of the other, is 2 / C(n + m, n)."""
@@ -227,16 +243,11 @@ def cmd_report(args) -> int:
     for name, runs in sides.items():
         if not runs:
             continue
-        frames = sorted(set.intersection(*(set(f for f, _ in pts) for pts, _ in runs.values())))
-        curve = [_mean_se([dict(pts)[f] for pts, _ in runs.values()]) for f in frames]
-        m = [c[0] for c in curve]
-        s = [0.0 if math.isnan(c[1]) else c[1] for c in curve]
-        ax.plot(frames, m, label=f"{name} MADDPG ({len(runs)} seeds)")
-        ax.fill_between(frames, [a - b for a, b in zip(m, s)], [a + b for a, b in zip(m, s)], alpha=0.25)
+        frames = _draw_band(ax, [pts for pts, _ in runs.values()], f"{name} MADDPG ({len(runs)} seeds)", alpha=0.25)
         finals = [pts[-1][1] for pts, _ in runs.values()]
         first = both[0] if both else frames[0]  # the first evaluation both sides have
         firsts = [dict(pts)[first] for pts, _ in runs.values()]
-        last3 = [sum(y for _, y in pts[-3:]) / len(pts[-3:]) for pts, _ in runs.values()]  # descriptive: less noisy
+        last3 = [_last3(pts) for pts, _ in runs.values()]  # descriptive: less noisy
         fps = [r for _, r in runs.values() if r]
         summary["sides"][name] = {"seeds": sorted(runs), "final": finals, "final_mean_se": _mean_se(finals),
                                   "first_frames": first, "first": firsts, "first_mean_se": _mean_se(firsts),
@@ -337,7 +348,7 @@ def cmd_variants(args) -> int:
         pts = a["curves"].values()
         a["final"] = [p[-1][1] for p in pts]
         a["first"] = [dict(p)[first] for p in pts] if first is not None else []
-        a["last3"] = [sum(y for _, y in p[-3:]) / len(p[-3:]) for p in pts]
+        a["last3"] = [_last3(p) for p in pts]
     variants = [k for k in arms if k not in ("BenchMARL", "fle (as matched)")]
     tests = {}
     for ref in ("fle (as matched)", "BenchMARL"):
@@ -369,12 +380,9 @@ def cmd_variants(args) -> int:
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 4.5))
     for name, a in arms.items():
-        frames = sorted(set.intersection(*(set(f for f, _ in p) for p in a["curves"].values())))
-        ms = [_mean_se([dict(p)[f] for p in a["curves"].values()]) for f in frames]
-        m, se = [x[0] for x in ms], [0.0 if math.isnan(x[1]) else x[1] for x in ms]
         n = len(a["final"])
-        ax.plot(frames, m, label=f"{name} ({n} seed{'s' if n != 1 else ''})", lw=2.5 if name == "BenchMARL" else 1.5)
-        ax.fill_between(frames, [x - y for x, y in zip(m, se)], [x + y for x, y in zip(m, se)], alpha=0.15)
+        _draw_band(ax, list(a["curves"].values()), f"{name} ({n} seed{'s' if n != 1 else ''})", alpha=0.15,
+                   lw=2.5 if name == "BenchMARL" else 1.5)
     ax.set_xlabel("frames (env steps over all copies)")
     ax.set_ylabel("evaluation return (team, 10 episodes)")
     ax.set_title(f"vmas:{plan['task']}, N = {plan['agents']}: our MADDPG's variants and BenchMARL's")

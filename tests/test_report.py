@@ -215,9 +215,12 @@ TABLE1_COMPLETE, FIGURE4_COMPLETE, TABLE1_ONSET_COMPLETE = 180, 60, 30
 PILOT_2M_COMPLETE = 15  # all five settings, Waterworld N = 5, 10 and Multi-Walker N = 2, 3, 4 (results/pilot/2m/README.md)
 # Waterworld N = 2 and Multi-Walker N = 2, 3, 4 of six settings so far (results/table1/README.md)
 TABLE1_RECIPE_PAPER_COMPLETE = 80
+# Table 1's Multi-Walker rows with the first author's reward, none of three settings so far
+TABLE1_WALKER_COMPLETE = 0
 
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml",
-                                     "pilot_long.yaml", "table1_onset.yaml", "pilot_2m.yaml")),
+                                     "pilot_long.yaml", "table1_onset.yaml", "pilot_2m.yaml",
+                                     "pilot_walker.yaml", "table1_recipe_paper.yaml", "table1_walker.yaml")),
               ROOT / "configs" / "figure1.yaml", ROOT / "configs" / "latent_study.yaml"]
 
 
@@ -257,6 +260,7 @@ def test_committed_specs_keep_their_runs_whatever_the_fle_recipe_becomes(spec, t
     (SPECS / "pilot_2m.yaml", "pilot/2m", {}, PILOT_2M_COMPLETE, 15),
     (SPECS / "pilot_walker.yaml", "pilot/walker", {}, 3, 3),
     (SPECS / "table1_recipe_paper.yaml", "table1/recipe_paper", {}, TABLE1_RECIPE_PAPER_COMPLETE, 120),
+    (SPECS / "table1_walker.yaml", "table1/walker", {}, TABLE1_WALKER_COMPLETE, 60),
     *((ROOT / "configs" / "latent_study.yaml", "latent", {"only": only}, 90, 90) for only in (
         "env=two_cars,agents=2", "env=turnplate,agents=5", "env_preset=didactic", "env=two_cars,agents=8")),
 ], ids=lambda v: getattr(v, "name", None))

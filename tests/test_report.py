@@ -215,8 +215,8 @@ TABLE1_COMPLETE, FIGURE4_COMPLETE, TABLE1_ONSET_COMPLETE = 180, 60, 30
 PILOT_2M_COMPLETE = 15  # all five settings, Waterworld N = 5, 10 and Multi-Walker N = 2, 3, 4 (results/pilot/2m/README.md)
 # Waterworld N = 2, 5 and Multi-Walker N = 2, 3, 4 of six settings so far (results/table1/README.md)
 TABLE1_RECIPE_PAPER_COMPLETE = 100
-# Table 1's Multi-Walker rows with the first author's reward, none of three settings so far
-TABLE1_WALKER_COMPLETE = 0
+# Table 1's Multi-Walker rows with the first author's reward: all three settings (results/table1/README.md)
+TABLE1_WALKER_COMPLETE = 60
 
 EVERY_SPEC = [*(SPECS / n for n in ("figure4.yaml", "table1.yaml", "figure4_paper.yaml", "table1_paper.yaml",
                                      "pilot_long.yaml", "table1_onset.yaml", "pilot_2m.yaml",

@@ -213,8 +213,8 @@ def test_curve_bands_are_the_mean_and_standard_error_over_seeds_by_hand():
 # as far as they have run (results/table1/README.md, results/figure4/README.md)
 TABLE1_COMPLETE, FIGURE4_COMPLETE, TABLE1_ONSET_COMPLETE = 180, 60, 30
 PILOT_2M_COMPLETE = 15  # all five settings, Waterworld N = 5, 10 and Multi-Walker N = 2, 3, 4 (results/pilot/2m/README.md)
-# Waterworld N = 2, 5 and Multi-Walker N = 2, 3, 4 of six settings so far (results/table1/README.md)
-TABLE1_RECIPE_PAPER_COMPLETE = 100
+# Table 1 with the first author's recipe: all six settings (results/table1/README.md)
+TABLE1_RECIPE_PAPER_COMPLETE = 120
 # Table 1's Multi-Walker rows with the first author's reward: all three settings (results/table1/README.md)
 TABLE1_WALKER_COMPLETE = 60
 

@@ -58,8 +58,8 @@ MUTANTS = [
       "        self.clip_critic()\n        self.critic_opt.step()\n", "        self.clip_critic()\n", UPDATE),
     m("update.td_target_online_actor", "the TD target's next action from the online actor",
       "fle/algos/maddpg.py",
-      'target=True).action\n            q_next = self.q(self.critic_target, batch.next_obs, next_act)\n        q =',
-      'target=False).action\n            q_next = self.q(self.critic_target, batch.next_obs, next_act)\n        q =',
+      'target=cfg.target_action == "target").action\n            q_next = self.q(self.critic_target, batch.next_obs, next_act)\n',
+      'target=False).action\n            q_next = self.q(self.critic_target, batch.next_obs, next_act)\n',
       UPDATE),
     m("update.td_target_online_critic", "the TD target from the online critic", "fle/algos/maddpg.py",
       "q_next = self.q(self.critic_target, batch.next_obs, next_act)\n        q =",
@@ -138,7 +138,7 @@ MUTANTS = [
       "self.steps += self.x.shape[0]", "pass", LOOP, "-k", "ou_noise"),
     # -- the loop --------------------------------------------------------------------------
     m("loop.term_trunc_merged", "terminations and truncations merged before the buffer", "fle/training.py",
-      "self.buffer.add(obs, act, res.reward, res.terminated, res.truncated, res.final_obs)",
+      "self.buffer.add(obs, act, res.reward, terminal, res.truncated, res.final_obs)",
       "self.buffer.add(obs, act, res.reward, res.terminated | res.truncated, res.truncated, res.final_obs)", LOOP),
     m("loop.noise_for_every_algorithm", "action noise added to FLE's actions too", "fle/algos/fle.py",
       "return a[:len(obs)], a[len(obs):]",
@@ -185,8 +185,8 @@ MUTANTS = [
       "loop.buffer.filled_nbytes() <= cfg.replay_max_mb * 2**20", "True", "tests/test_reliability.py", "-k", "replay_max_mb"),
     # -- environments ----------------------------------------------------------------------
     m("env.multiwalker_time_limit_terminates", "Multi-Walker's time limit reported as a termination",
-      "fle/envs/multiwalker.py", "return obs, rew, False, sim.frames >= sim.max_cycles  # the time limit",
-      "return obs, rew, sim.frames >= sim.max_cycles, False  # the time limit", "tests/test_multiwalker.py"),
+      "fle/envs/multiwalker.py", "        return obs, rew, False, truncated\n",
+      "        return obs, rew, truncated, False\n", "tests/test_multiwalker.py"),
     m("env.multiwalker_v9_limit_unfixed", "PettingZoo v9's time limit left as a termination",
       "fle/envs/multiwalker.py", "term = {a: bool(base.last_dones[index[a]]) for a in term}", "pass",
       "tests/test_multiwalker.py"),
@@ -290,8 +290,12 @@ def snapshot(tmp: Path) -> Path:
     """The package and tests as they are when the run starts (later edits do not leak in)."""
     dst = tmp / "pristine"
     dst.mkdir()
-    for name in ("fle", "tests"):
+    # docs/: tests/test_algos.py checks FLE's hooks against docs/design.md's list of them
+    for name in ("fle", "tests", "docs", "configs"):
         shutil.copytree(ROOT / name, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
+    # the committed runs' configs and records, which tests/test_reliability.py resolves again
+    shutil.copytree(ROOT / "results", dst / "results", ignore=lambda d, names: [
+        n for n in names if not (Path(d, n).is_dir() or n in ("config.yaml", "run.json"))])
     shutil.copy(ROOT / "pyproject.toml", dst / "pyproject.toml")
     return dst
 

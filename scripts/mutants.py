@@ -290,7 +290,8 @@ def snapshot(tmp: Path) -> Path:
     """The package and tests as they are when the run starts (later edits do not leak in)."""
     dst = tmp / "pristine"
     dst.mkdir()
-    # docs/: tests/test_algos.py checks FLE's hooks against docs/design.md's list of them
+    # what tests read besides the package: docs/design.md's list of FLE's hooks (tests/test_algos.py),
+    # the sweep specs under configs/
     for name in ("fle", "tests", "docs", "configs"):
         shutil.copytree(ROOT / name, dst / name, ignore=shutil.ignore_patterns("__pycache__"))
     # the committed runs' configs and records, which tests/test_reliability.py resolves again

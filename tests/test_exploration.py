@@ -12,6 +12,7 @@ import torch
 from fle.algos import latent_algos, register_algo, require_latent, unread
 from fle.algos.exploration import ExploreStats, LatentNoise, OUNoise
 from fle.config import ConfigError
+from test_algos import ACT, N, make  # the tiny learners of the gradient-flow tests
 
 SHAPE = (3, 2, 2)  # [n_envs, N, act_dim]: n_envs != N, so that the two axes cannot be confused
 
@@ -153,8 +154,6 @@ def test_explore_corr_is_one_for_a_team_moving_as_one_and_nan_without_pairs_or_d
 
 
 def test_maddpg_builds_its_noise_from_the_config_shared_and_annealed_over_a_third_by_default():
-    from test_algos import ACT, N, make  # the tiny learners of the gradient-flow tests
-
     learner = make("maddpg", ou_corr=0.5, ou_sigma_end=0.01, steps=3001)
     noise = learner.make_noise(4, np.random.default_rng(0))
     assert noise.corr == 0.5 and noise.shared.shape == (4, 1, ACT) and noise.x.shape == (4, N, ACT)

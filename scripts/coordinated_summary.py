@@ -84,6 +84,10 @@ def main() -> int:
     ap.add_argument("--eval-episodes", type=int, default=10)
     ap.add_argument("--stat", default="captures", help="the task's success statistic (Turnplate: turned)")
     ap.add_argument("--agents", type=int, help="only the runs of this team size (a sweep holding several)")
+    ap.add_argument("--window", type=int, help="captures over the first and the last WINDOW env steps "
+                                               "(configs/coordinated_long.yaml: 100000); default: the last third")
+    ap.add_argument("--spec", help="the spec the runs came from, named in the summary (default: "
+                                   "configs/coordinated.yaml, or coordinated_turnplate.yaml for Turnplate)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -101,7 +105,10 @@ def main() -> int:
     if len(settings) != 1:
         raise SystemExit(f"error: expected the runs of one setting and budget, found {sorted(settings)}")
     env, agents, steps = settings.pop()
-    last = steps // 3  # the spec's "last 20,000 steps" of 60,000; 10,000 of Turnplate's 30,000
+    # the spec's "last 20,000 steps" of 60,000 (10,000 of Turnplate's 30,000); the long spec's
+    # windows are issue 28's, the first and the last 100,000
+    last = args.window or steps // 3
+    spec = args.spec or f"configs/{'coordinated_turnplate' if env == 'turnplate' else 'coordinated'}.yaml"
 
     rows, finals = [], {}
     for label, rs in arms.items():
@@ -113,6 +120,7 @@ def main() -> int:
                "above_first_p": welch_above(final, first),
                "final_eval_captures": mean_se([final_value(r, f"eval/{args.stat}", "metrics") for r in rs]),
                "captures_all": mean_se([mean_between(r, f"train/{args.stat}", 0, steps) for r in rs]),
+               "captures_first": mean_se([mean_between(r, f"train/{args.stat}", 0, last) for r in rs]),
                "captures_last": mean_se([mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]),
                "action_std": mean_se([mean_between(r, "explore/action_std", 0, steps) for r in rs]),
                "corr": mean_se([mean_between(r, "explore/corr", 0, steps) for r in rs]),
@@ -130,21 +138,21 @@ def main() -> int:
 
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
              f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
-             f"`configs/{'coordinated_turnplate' if env == 'turnplate' else 'coordinated'}.yaml`; measured on {cpu_model()} (the summary; the runs' own machine is in "
+             f"`{spec}`; measured on {cpu_model()} (the summary; the runs' own machine is in "
              "provenance.json). Mean ± s.e. over seeds. `final`: the last evaluation in metrics.csv (10 episodes; "
              "baselines without noise, FLE with sampled z_g), `p above first`: Welch, one-sided, final against "
-             f"the first evaluation; `captures`: `{args.stat}` per training episode over the run and over its last "
-             f"{last:,} steps (`eval captures`: at the final evaluation); `std`, `corr`: what exploration added to the actions while training "
+             f"the first evaluation; `captures`: `{args.stat}` per training episode over the run, its first "
+             f"{last:,} and its last {last:,} steps (`eval captures`: at the final evaluation); `std`, `corr`: what exploration added to the actions while training "
              "(explore/action_std, explore/corr), over the run and (corr) its last rows; `eval@seed`: `fle eval` of "
              f"the final checkpoint at seed {args.eval_seed}, the same episodes for every arm (FLE sampled; "
              "`z_g = mu` beside it).", "",
-             "| arm | seeds | first | final | p above first | eval captures | captures (run) | captures (last) "
+             "| arm | seeds | first | final | p above first | eval captures | captures (run) | captures (first) | captures (last) "
              "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['arm']} | {r['seeds']} | {fmt(*r['first'])} | {fmt(*r['final'])} | "
                      f"{fmt_p(r['above_first_p'])} | {fmt(*r['final_eval_captures'])} | {fmt(*r['captures_all'])} | "
-                     f"{fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
+                     f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} |")
     lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
               "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",

@@ -221,6 +221,63 @@ def test_eval_mean_latent_is_deterministic_and_sample_is_not():
     assert not (learner.act(obs) == learner.act(obs)).all()
 
 
+@pytest.mark.parametrize("algo", list(ALGOS))
+def test_every_network_takes_the_configs_activation_and_initialisation(algo):
+    # actors, critics (the centralised JointInputMLP too), their targets, the commander, the
+    # latent regressor: init, init_gain and activation are the config's in each
+    extra = {"mi_coef": 1.0} if ALGOS[algo].cls.has_latent else {}
+    base, wide, uniform = (make(algo, **extra, **over) for over in
+                           ({}, {"init_gain": 2.5, "activation": "tanh"}, {"init": "torch"}))
+
+    def nets(learner):
+        return [m for m in learner.modules() if isinstance(m, GroupedMLP)]
+
+    assert len(nets(base)) == len(nets(wide)) == len(nets(uniform)) >= 4
+    for a, w, u in zip(nets(base), nets(wide), nets(uniform)):
+        assert a.activation == "relu" and w.activation == "tanh"
+        for wa, ww in zip(a.weights, w.weights):  # the same draws (one seed), scaled by the gain
+            torch.testing.assert_close(ww, 2.5 * wa)
+        assert not any(b.any() for b in a.biases)  # the normal init leaves biases at 0
+        assert all(b.any() for b in u.biases)      # PyTorch's default draws them
+
+
+@pytest.mark.parametrize("algo", ["maddpg", "fle", "ps_ddpg", "iddpg"])
+def test_critic_numel_is_the_built_critics(algo):
+    # the memory check counts the critics before anything is allocated (fle.training.check_memory)
+    cfg = build_config({"algo": algo, "critic_hidden": [7, 5]})
+    cls = ALGOS[algo].cls
+    learner = cls(cfg, 3, 11, 2, torch.device("cpu"))
+    assert cls.critic_numel(cfg, 3, 11, 2) == sum(p.numel() for p in learner.critic.parameters())
+
+
+@pytest.mark.parametrize("scope", ["global", "per_agent"])
+@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg", "iddpg"])
+def test_the_critic_step_clips_the_critics_gradient_in_either_scope(algo, scope):
+    # N critics (MADDPG, independent DDPG) or PS-DDPG's one shared critic
+    def critic_grad(learner):
+        b = batch()
+        with torch.no_grad():
+            q_next = learner.q(learner.critic_target, b.next_obs, learner.policy(b.next_obs, target=True).action)
+        learner.critic_step(learner.q(learner.critic, b.obs, b.act), q_next, b.rew, b.done)
+        views = learner.critic.split(learner.critic.flat.grad)
+        return torch.stack([sum(v[g].pow(2).sum() for part in views for v in part)
+                            for g in range(learner.critic.n_groups)]).sqrt()  # each group's norm
+
+    assert critic_grad(make(algo, grad_clip=None)).min() > 0.01  # far above the clip below
+    norms = critic_grad(make(algo, grad_clip=1e-3, grad_clip_scope=scope))
+    total = norms.pow(2).sum().sqrt()
+    if scope == "global":
+        assert total == pytest.approx(1e-3, rel=1e-4)
+    else:
+        assert torch.allclose(norms, torch.full_like(norms, 1e-3), rtol=1e-4)
+
+
+def test_buffer_reward_normalisation_without_the_buffers_moments_says_what_it_needs():
+    learner = make("maddpg", reward_norm=True, reward_norm_mode="buffer")
+    with pytest.raises(ValueError, match="^reward_norm_mode 'buffer' needs the replay buffer's reward moments$"):
+        learner.normalised_reward(torch.zeros(B, N))
+
+
 @pytest.mark.parametrize("activation", ["relu", "tanh"])
 @pytest.mark.parametrize("shared", [False, True])
 def test_grouped_mlp_equals_separate_networks(shared, activation):

@@ -4,6 +4,7 @@ restore, the AR(1) latent's update and age, and the registry's messages about la
 statistical checks of the same processes are in tests/test_loop.py and tests/test_latent.py."""
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -12,7 +13,8 @@ import torch
 from fle.algos import latent_algos, register_algo, require_latent, unread
 from fle.algos.exploration import ExploreStats, LatentNoise, OUNoise
 from fle.config import ConfigError
-from test_algos import ACT, N, make  # the tiny learners of the gradient-flow tests
+from fle.evalmodes import EVAL_MODES
+from test_algos import ACT, N, OBS, make  # the tiny learners of the gradient-flow tests
 
 SHAPE = (3, 2, 2)  # [n_envs, N, act_dim]: n_envs != N, so that the two axes cannot be confused
 
@@ -173,3 +175,43 @@ def test_explore_corr_is_numpys_pairwise_correlation_averaged_over_pairs_and_dim
                     for i, j in ((0, 1), (0, 2), (1, 2)) for k in range(2)])
     assert stats.corr() == pytest.approx(want, rel=1e-9)
     assert stats.std() == pytest.approx(added.std(0).mean(), rel=1e-9)
+
+
+def test_explore_corr_of_two_agents_is_their_one_pair_summed_in_float64():
+    # float32 perturbations, as collected: the sums run in float64 (a float32 sum of these 30 rows
+    # is off by ~1e-7, far above the tolerance)
+    rng = np.random.default_rng(6)
+    added = (rng.normal(size=(30, 1, 2)) + rng.normal(size=(30, 2, 2))).astype(np.float32)
+    stats = ExploreStats()
+    stats.add(added)
+    d = added.astype(np.float64)
+    want = np.mean([np.corrcoef(d[:, 0, k], d[:, 1, k])[0, 1] for k in range(2)])
+    assert stats.corr() == pytest.approx(want, rel=1e-9)
+    assert stats.std() == pytest.approx(d.std(0).mean(), rel=1e-9)
+
+
+def test_explore_corr_without_any_spread_is_nan_and_warns_nothing():
+    stats = ExploreStats()
+    stats.add(np.zeros((5, 3, 2), np.float32))  # exploration off: every perturbation 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no mean of an empty selection
+        assert math.isnan(stats.corr())
+
+
+def test_a_noisy_evaluation_plays_at_the_scale_the_annealing_has_reached():
+    learner = make("maddpg", ou_sigma=0.2, ou_sigma_end=0.05, ou_anneal_steps=8)
+    obs = np.random.default_rng(1).standard_normal((4, N, OBS)).astype(np.float32)
+
+    def noisy(seed, sigma):  # the first OU step from 0 is sigma * N(0, 1)
+        return np.clip(learner.act(obs) + sigma * np.random.default_rng(seed).standard_normal((4, N, ACT), np.float32),
+                       -1.0, 1.0)
+
+    # before training has explored: the process's own start, sigma = ou_sigma
+    play = learner.eval_actor(EVAL_MODES["noisy"], 4, np.random.default_rng(5))
+    np.testing.assert_allclose(play(obs), noisy(5, 0.2), rtol=1e-5, atol=1e-6)
+    learner.start_exploring(4, np.random.default_rng(0))
+    for _ in range(2):  # 2 samples of 4 copies: the 8 steps of the annealing
+        learner.noise.sample()
+    assert learner.noise.sigma == pytest.approx(0.05)
+    play = learner.eval_actor(EVAL_MODES["noisy"], 4, np.random.default_rng(5))
+    np.testing.assert_allclose(play(obs), noisy(5, 0.05), rtol=1e-5, atol=1e-6)

@@ -240,12 +240,12 @@ def test_preact_penalty_value_and_gradient_on_a_tiny_network():
     assert torch.allclose(g_b[1][:, 0], (0.2 * u / 10).sum(0).detach(), atol=1e-6)
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "fle"])
-def test_policy_returns_the_pre_activations_with_preact_l2(algo):
-    learner = make(algo, preact_l2=1e-3)
+@pytest.mark.parametrize("algo, over", [("maddpg", {}), ("fle", {}), ("fle", {"latent_skip": 0.5})])
+def test_policy_returns_the_pre_activations_with_preact_l2(algo, over):
+    learner = make(algo, preact_l2=1e-3, **over)  # latent_skip: W_i z_g is inside the pre-activation
     out = learner.policy(batch().obs, update=True)
     assert torch.allclose(out.action, torch.tanh(out.preact), atol=1e-6)
-    assert make(algo).policy(batch().obs, update=True).preact is None
+    assert make(algo, **over).policy(batch().obs, update=True).preact is None
 
 
 def test_out_init_starts_the_tanh_layer_small():

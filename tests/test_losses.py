@@ -67,11 +67,12 @@ def test_running_std_equals_the_std_of_everything_seen():
 
     rng = np.random.default_rng(0)
     chunks = [rng.normal(3.0, s, size=(n, 2)) for s, n in ((1.0, 5), (10.0, 40), (0.1, 1), (4.0, 300))]
+    chunks += [rng.normal(-20.0, 1.0, size=(1, 1)), np.zeros((0, 2))]  # one env copy of one agent; none
     rs = RunningStd()
     assert rs.std == 1.0  # nothing seen yet: rewards pass unscaled
     for c in chunks:
         rs.update(c)
-    everything = np.concatenate(chunks)
+    everything = np.concatenate([c.ravel() for c in chunks])
     assert rs.std == pytest.approx(everything.std(), rel=1e-9)
     other = RunningStd()
     other.load_state_dict(rs.state_dict())

@@ -264,17 +264,6 @@ def test_random_command_lines_never_traceback(tmp_path, capsys, sets, algo, agen
         assert json.loads((out / "run.json").read_text())["status"] == "complete"
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "fle", "ps_ddpg", "iddpg"])
-def test_critic_numel_is_the_built_critics(algo):
-    from fle.algos import ALGOS
-    from fle.config import build_config
-
-    cfg = build_config({"algo": algo, "critic_hidden": [7, 5]})
-    cls = ALGOS[algo].cls
-    learner = cls(cfg, 3, 11, 2, torch.device("cpu"))
-    assert cls.critic_numel(cfg, 3, 11, 2) == sum(p.numel() for p in learner.critic.parameters())
-
-
 def test_a_run_too_big_for_memory_is_refused_before_anything_is_allocated(tmp_path, capsys, monkeypatch):
     # 1017 walkers' centralised critics need hundreds of GiB: without the check the system
     # killed the process mid-allocation, with nothing the user could read.

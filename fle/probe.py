@@ -15,7 +15,12 @@ passes, ...), the team's return, and what the exploration looks like in action s
 Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
 ``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
 learner of ``--algo`` with its own exploration at initialisation (any ``--set``); ``none``, a zero
-policy without exploration (the floor)."""
+policy without exploration (the floor).
+
+``--run RUN_DIR`` probes a trained learner instead: the run's env, team and algorithm, its
+checkpoint's weights (``--checkpoint latest|best``), and its own exploration as training left it
+(an annealed OU sigma at the run's clock; a fresh process per copy, as an evaluation draws one):
+what a design explores *after* training, beside what it explored at step 0."""
 
 from __future__ import annotations
 
@@ -31,6 +36,7 @@ import torch
 from fle.algos.exploration import OUNoise
 from fle.config import Config
 from fle.fields import ArgParser, ConfigError, bounded, parse_sets
+from fle.runs import RunError
 from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything
 
 SCHEMES = ("ou", "algo", "none")
@@ -90,8 +96,9 @@ class ZeroPolicy:
         return np.clip(base + self.noise.sample(), -1.0, 1.0), base
 
 
-def probe(cfg: Config, scheme: str, episodes: int, seed: int) -> dict:
-    """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``."""
+def probe(cfg: Config, scheme: str, episodes: int, seed: int, state: dict | None = None) -> dict:
+    """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``.
+    ``state``: a checkpoint (``fle.runs.load_checkpoint``) whose learner scheme ``algo`` probes."""
     if scheme not in SCHEMES:
         raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
     rng = seed_everything(seed)
@@ -99,7 +106,14 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int) -> dict:
     try:
         if scheme == "algo":
             learner = make_learner(cfg, env, resolve_device(cfg.device))
+            if state is not None:
+                try:
+                    learner.load_full_state(state["learner"])
+                except (KeyError, RuntimeError, ValueError) as exc:
+                    raise RunError(f"--run: the checkpoint does not fit the run's config ({type(exc).__name__})") from None
             learner.start_exploring(episodes, rng)
+            if state is not None and hasattr(learner.noise, "steps"):
+                learner.noise.steps = int(state.get("noise", {}).get("steps", 0))  # the annealing's clock
 
             @torch.no_grad()
             def explore(obs):
@@ -158,9 +172,12 @@ def fmt(x: float) -> str:
 
 def build_parser() -> ArgParser:
     p = ArgParser(prog="fle probe", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("env", help="environment (see `fle list`) or pettingzoo:<module path>")
-    p.add_argument("--agents", type=bounded(int, min=1), default=2, help="number of agents (default 2)")
-    p.add_argument("--explore", default="ou", help=f"scheme: {', '.join(SCHEMES)} (default ou)")
+    p.add_argument("env", nargs="?", help="environment (see `fle list`) or pettingzoo:<module path>")
+    p.add_argument("--run", metavar="RUN_DIR", help="probe this run's trained learner (its env, team, algorithm "
+                   "and config) under its own exploration")
+    p.add_argument("--checkpoint", choices=["latest", "best"], default="latest", help="with --run (default latest)")
+    p.add_argument("--agents", type=bounded(int, min=1), help="number of agents (default 2)")
+    p.add_argument("--explore", help=f"scheme: {', '.join(SCHEMES)} (default ou; algo with --run)")
     p.add_argument("--rho", type=str, help="ou: the noise's correlation across agents in [0, 1] (ou_corr; "
                    "0 independent, 1 broadcast; default the config's, 0)")
     p.add_argument("--algo", help="algo: the learner whose exploration at initialisation is probed (default maddpg)")
@@ -174,8 +191,34 @@ def build_parser() -> ArgParser:
     return p
 
 
+def trained(args) -> tuple[Config, dict]:
+    """``--run``: the run's config and checkpoint."""
+    from fle.runs import RunFolder, load_checkpoint
+
+    given = [flag for flag, v in (("ENV", args.env), ("--agents", args.agents), ("--algo", args.algo),
+                                  ("--preset", args.preset), ("--rho", args.rho), ("--set", args.set)) if v]
+    if given or args.explore not in (None, "algo"):
+        raise ConfigError(f"--run probes the run's own learner with its own config: leave out "
+                          f"{', '.join(given) or '--explore'}")
+    run = RunFolder(args.run)
+    if not run.exists():
+        raise RunError(f"--run: '{args.run}' is not a run folder (no config.yaml)")
+    path = run.best if args.checkpoint == "best" else run.latest
+    if not path.exists():
+        raise RunError(f"--run: '{run.path}' has no {args.checkpoint} checkpoint ({path.name})")
+    return make_config(run.read_config()), load_checkpoint(path)
+
+
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
+    if args.run is not None:
+        cfg, state = trained(args)
+        args.explore = "algo"
+    elif args.env is None:
+        raise ConfigError("probe: name an environment (see `fle list`), or a trained run with --run RUN_DIR")
+    else:
+        cfg, state = None, None
+    args.explore = args.explore or "ou"
     if args.explore not in SCHEMES:
         raise ConfigError(f"--explore: got {args.explore!r}, expected one of {', '.join(SCHEMES)}")
     if args.rho is not None and args.explore != "ou":
@@ -183,20 +226,23 @@ def main(argv: list[str]) -> int:
                           "--set ou_corr=R (algo) or nothing (none)")
     if args.algo is not None and args.explore != "algo":
         raise ConfigError(f"--algo chooses the learner of --explore algo; --explore {args.explore} probes a zero policy")
-    layer = {"env": args.env, "agents": args.agents, "algo": args.algo or "maddpg", "seed": args.seed}
-    if args.preset:
-        layer["preset"] = args.preset
-    sets = parse_sets(args.set)
-    if args.rho is not None:
-        sets["ou_corr"] = args.rho
-    cfg = make_config(layer, sets)
+    if cfg is None:
+        layer = {"env": args.env, "agents": args.agents or 2, "algo": args.algo or "maddpg", "seed": args.seed}
+        if args.preset:
+            layer["preset"] = args.preset
+        sets = parse_sets(args.set)
+        if args.rho is not None:
+            sets["ou_corr"] = args.rho
+        cfg = make_config(layer, sets)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
-    result = probe(cfg, args.explore, args.episodes, args.seed)
+    result = probe(cfg, args.explore, args.episodes, args.seed, state)
     rows = result["episodes"]
     keys = [k for k in rows[0] if k != "episode"]
     what = {"ou": f"zero policy + OU (rho {cfg.ou_corr:g})", "none": "zero policy, no exploration",
             "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
+    if state is not None:
+        what = f"{cfg.algo} trained {state['counters']['env_steps']:,} env steps ({args.run}), its own exploration"
     print(f"probe: {cfg.env} N={cfg.agents}, {what}, {args.episodes} episodes, seed {args.seed}")
     if not args.summary_only:
         print("episode " + " ".join(f"{k:>12s}" for k in keys))
@@ -206,8 +252,9 @@ def main(argv: list[str]) -> int:
     if args.json:
         try:
             with open(args.json, "w", encoding="utf-8") as fh:
+                trained_at = {"run": str(args.run), "env_steps": state["counters"]["env_steps"]} if state else {}
                 json.dump({"env": cfg.env, "agents": cfg.agents, "explore": args.explore, "algo": cfg.algo,
-                           "ou_corr": cfg.ou_corr, "seed": args.seed, **result}, fh, indent=1)
+                           "ou_corr": cfg.ou_corr, "seed": args.seed, **trained_at, **result}, fh, indent=1)
                 fh.write("\n")
         except OSError as exc:
             raise ConfigError(f"--json: cannot write '{args.json}': {exc.strerror}") from None

@@ -257,3 +257,74 @@ def test_a_checkpoint_from_before_a_new_setting_resumes(tmp_path):
     del state["loop"]["explore"]["cross"]
     save_checkpoint(path, state)
     assert main(["train", "--resume", str(out), "--steps", "200", "--no-progress"]) == 0
+
+
+# -- fle probe --run: a trained learner's exploration -------------------------------------------
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory):
+    from conftest import TINY
+
+    run = tmp_path_factory.mktemp("probe") / "run"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "maddpg", "--steps", "100", "--out",
+                 str(run), *TINY, "--set", "ou_sigma_end=0.05", "--set", "ou_anneal_steps=50"]) == 0
+    return run
+
+
+def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
+    import argparse
+    import dataclasses
+
+    from fle.training import make_learner, resolve_device
+
+    cfg, state = probe_mod.trained(argparse.Namespace(
+        run=str(trained_run), checkpoint="latest", env=None, agents=None, algo=None, preset=None, rho=None, set=[],
+        explore=None))
+    assert state["noise"]["steps"] >= 50  # past the annealing: sigma 0.05, a quarter of ou_sigma's 0.2
+    env = probe_mod.make_env(cfg, 1, 0)
+    learner = make_learner(cfg, env, resolve_device("cpu"))
+    env.close()
+    learner.load_full_state(state["learner"])
+
+    def with_output(bias):  # the run's state with its actor's last layer set: tanh(bias) everywhere
+        with torch.no_grad():
+            learner.actor.weights[-1].zero_()
+            learner.actor.biases[-1].fill_(bias)
+        return {**state, "learner": learner.full_state()}
+
+    def std(s, steps=None):
+        if steps is not None:
+            s = {**s, "noise": {**s["noise"], "steps": steps}}
+        return probe_mod.probe(cfg, "algo", 4, seed=3, state=s)["summary"]["action_std"][0]
+
+    zero = with_output(0.0)
+    # the run's clock: past the annealing, the noise of a zero policy is the constant-sigma process
+    # at ou_sigma_end (the same draws); from a clock at 0 it would still be annealing from 0.2
+    constant = dataclasses.replace(cfg, ou_sigma=0.05, ou_sigma_end=None)
+    annealed = std(zero)
+    assert annealed == pytest.approx(probe_mod.probe(constant, "algo", 4, seed=3, state=zero)["summary"]["action_std"][0],
+                                     rel=1e-6)
+    assert std(zero, steps=0) > 1.3 * annealed
+    # the run's weights: an actor saturated at +1 leaves the noise only its negative half, min(n, 0),
+    # whose std is sqrt(1/2 - 1/(2 pi)) = 0.58 of n's
+    assert 0.45 < std(with_output(50.0)) / annealed < 0.7
+
+
+def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_run, capsys, tmp_path):
+    out = tmp_path / "p.json"
+    assert main(["probe", "--run", str(trained_run), "--episodes", "2", "--summary-only", "--json", str(out)]) == 0
+    assert "maddpg trained 100 env steps" in capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert (data["env"], data["agents"], data["algo"], data["env_steps"]) == ("turnplate", 3, "maddpg", 100)
+    for argv, message in ((["turnplate"], "leave out ENV"), (["--agents", "3"], "--agents"),
+                          (["--set", "ou_sigma=1"], "--set"), (["--explore", "ou"], "--explore")):
+        assert main(["probe", "--run", str(trained_run), *argv]) == 2
+        err = capsys.readouterr().err
+        assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert main(["probe", "--run", str(trained_run), "--checkpoint", "best", "--episodes", "1", "--summary-only"]) == 0
+    assert main(["probe", "--run", str(tmp_path / "none")]) == 2
+    assert "not a run folder" in capsys.readouterr().err
+    bare = tmp_path / "bare"  # a run folder without checkpoints
+    bare.mkdir()
+    (bare / "config.yaml").write_text((trained_run / "config.yaml").read_text())
+    assert main(["probe", "--run", str(bare)]) == 2
+    assert "has no latest checkpoint" in capsys.readouterr().err

@@ -1,0 +1,126 @@
+"""Why a coordinated FLE's perturbations stop being shared (issue 28): split what the latent adds
+to the actions of a run with ``latent_skip`` into its two paths, at the run's checkpoint.
+
+FLE's action is a_i = tanh(h_i(o_i, z_i(o_i, z_g)) + W_i z_g): z_g reaches it through the decoder
+networks (h_i, z_i: agent-specific, nonlinear) and through the linear map W_i (all W_i equal at
+initialisation). The probe's perturbation is d = a(z_g) - a(mu). On the same states and the same
+draws of z_g (the run's own exploration process), this script measures, like ``fle probe``,
+the spread and the cross-agent correlation of:
+
+- ``full``: d itself (what ``fle probe --run`` reports);
+- ``skip``: only the linear path moves, tanh(h(mu) + W_i z_g) - tanh(h(mu) + W_i mu);
+- ``decoder``: only the networks move, tanh(h(z_g) + W_i mu) - tanh(h(mu) + W_i mu);
+- ``skip_linear``: W_i (z_g - mu), before the tanh (no saturation);
+- ``tied``: d with every W_i replaced by their mean (one map for the team);
+
+plus the skip maps' mean pairwise cosine similarity and norm, and the share of pre-activations
+beyond |2| (tanh' < 0.07: saturated). Reads a run folder; writes nothing unless ``--json``.
+
+    python scripts/latent_decorrelation.py RUN_DIR [RUN_DIR ...] [--episodes 8] [--seed 0] [--json OUT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+import torch
+
+from fle.probe import PerturbationStats
+from fle.runs import RunFolder, load_checkpoint
+from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything
+
+VARIANTS = ("full", "skip", "decoder", "skip_linear", "tied")
+
+
+def decompose(run_dir: str, episodes: int, seed: int) -> dict:
+    run = RunFolder(run_dir)
+    cfg = make_config(run.read_config())
+    if cfg.algo != "fle" or cfg.latent_skip == 0:
+        raise SystemExit(f"error: {run_dir}: needs an FLE run with latent_skip > 0 (got {cfg.algo}, "
+                         f"latent_skip {cfg.latent_skip})")
+    state = load_checkpoint(run.latest)
+    rng = seed_everything(seed)
+    env = make_env(cfg, episodes, seed)
+    learner = make_learner(cfg, env, resolve_device(cfg.device))
+    learner.load_full_state(state["learner"])
+    learner.start_exploring(episodes, rng)
+    dec = learner.actor.decoder
+    w = dec.skip.weights[0]  # [N, latent_dim, act_dim]
+    flat = w.reshape(w.shape[0], -1)
+    cos = torch.nn.functional.cosine_similarity(flat[:, None], flat[None], dim=-1)
+    iu = torch.triu_indices(w.shape[0], w.shape[0], 1)
+    tied_w = w.mean(0, keepdim=True).expand_as(w)
+    n, a = env.n_agents, env.act_dim
+    stats = {v: PerturbationStats(episodes, n, a) for v in VARIANTS}
+    saturated, counted = 0.0, 0
+    finished = np.zeros(episodes, bool)
+    obs = env.reset(seed=seed)
+    with torch.no_grad():
+        while not finished.all():
+            o = torch.as_tensor(obs, dtype=torch.float32)
+            eps = learner.noise.sample() if learner.noise is not None else None
+            z, mu, _ = learner.sample_z(o, target=False, eps=eps)
+            m = mu.unsqueeze(1).expand_as(z)
+
+            def head(zz):  # the decoder networks' pre-activation at z_g = zz
+                z_i = dec.local(torch.cat([o, zz], -1))
+                return dec.head(torch.cat([o, z_i], -1), preact=True)[1]
+
+            def skip(zz, weights):
+                return torch.einsum("bnl,nla->bna", zz, weights) + dec.skip.biases[0].transpose(0, 1)
+
+            h_z, h_mu = head(z), head(m)
+            s_z, s_mu = skip(z, w), skip(m, w)
+            pre_full = h_z + s_z
+            act = torch.tanh(pre_full)
+            base = torch.tanh(h_mu + s_mu)
+            if counted == 0:  # the split is the decoder's own forward pass
+                assert torch.allclose(act, dec(o, z), atol=1e-6) and torch.allclose(base, dec(o, m), atol=1e-6)
+            parts = {"full": act - base,
+                     "skip": torch.tanh(h_mu + s_z) - base,
+                     "decoder": torch.tanh(h_z + s_mu) - base,
+                     "skip_linear": s_z - s_mu,
+                     "tied": torch.tanh(h_z + skip(z, tied_w)) - torch.tanh(h_mu + skip(m, tied_w))}
+            live = ~finished
+            for k, d in parts.items():
+                stats[k].add(d.numpy(), live)
+            saturated += float((pre_full.abs() > 2).float().mean((1, 2)).numpy()[live].sum())
+            counted += int(live.sum())
+            res = env.step(np.ascontiguousarray(np.clip(act.numpy(), -1, 1), np.float32))
+            finished |= (res.terminated | res.truncated) & live
+            obs = res.obs
+    env.close()
+    out = {"run": run_dir, "env_steps": state["counters"]["env_steps"], "agents": n,
+           "skip_cos": float(cos[iu[0], iu[1]].mean().detach()), "skip_norm": float(w.norm(dim=1).mean().detach()),
+           "saturated": saturated / max(counted, 1)}
+    for k, s in stats.items():
+        out[f"{k}_std"], out[f"{k}_corr"] = float(np.nanmean(s.action_std())), float(np.nanmean(s.corr()))
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("runs", nargs="+", help="run folders of FLE with latent_skip")
+    p.add_argument("--episodes", type=int, default=8)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", help="write the rows here")
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    rows = [decompose(r, args.episodes, args.seed) for r in args.runs]
+    cols = ["env_steps", "skip_cos", "skip_norm", "saturated"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
+    print("| run | " + " | ".join(cols) + " |")
+    print("| --- |" + " --- |" * len(cols))
+    for r in rows:
+        print(f"| {r['run']} | " + " | ".join(f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(rows, fh, indent=1)
+            fh.write("\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -27,6 +27,7 @@
 #   fle                      FLE as the paper's text states it
 #   maddpg ou_corr=1         one OU process broadcast to the team
 #   descriptive, outside the Holm family: ps_ddpg; fle mi_coef=1 (`fle`'s defaults)
+#   (fle coordinated-2, added below, runs before the descriptive arms)
 #
 # Metrics, fixed in advance: the final evaluation return (10 episodes; baselines without noise,
 # FLE with sampled z_g, and z_g = mu from `fle eval --latent mean` on the final checkpoint);
@@ -43,6 +44,21 @@
 # read out but not a test: the coordinated FLE above its first evaluation in 5 of 5 seeds with
 # several joint captures per evaluation episode. The design becomes `fle`'s default only by
 # issue 28's rule over every part, at the full budget.
+#
+# Added 2026-12-24, before any run of it, after the first four arms of N = 5 had started: a
+# diagnosis of why the coordinated latent decorrelates (docs/exploration.md, "Why the shared push
+# fades"; scripts/latent_decorrelation.py on single-seed N = 10 runs to 20,000 steps) found that the
+# latent-usage term (mi_coef 1) grows an agent-specific reading of z_g in the decoder networks
+# (their share of the perturbation: std 0.08 -> 0.32, correlation about 0, from 5,000 to 20,000
+# steps), while without it the actions saturate (78% of pre-activations beyond |2| at 20,000) and
+# the push shrinks; with the first author's pre-tanh penalty (preact_l2 1e-3) and no usage term
+# the perturbations stayed wider than without the penalty and more correlated (0.46 at 20,000,
+# against 0.10 for the coordinated design). One arm tests that design:
+#   fle coordinated-2        mi_coef 0 + latent_skip 0.5 + latent_corr 0.85 + out_init 0.003 + preact_l2 1e-3
+# Its comparisons, a second Holm family of two (Welch and Mann-Whitney, two-sided), per N:
+#   C5 coordinated-2 vs MADDPG broadcast + out_init    C6 coordinated-2 vs the coordinated FLE
+# Rule: coordinated-2 is the better design if C6 favours it by both tests after Holm; "the commander
+# adds to shared noise" with this design if C5 does. The first family and its verdict stay as above.
 recipe: text
 steps: 500000
 eval_every: 10000
@@ -57,16 +73,19 @@ sweep:
   - {env: [waterworld], agents: [5], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [waterworld], agents: [5], algo: [maddpg, fle, ps_ddpg]}
   - {env: [waterworld], agents: [5], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [5], algo: [fle], mi_coef: [0.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003], preact_l2: [0.001]}
   - {env: [waterworld], agents: [5], algo: [fle], mi_coef: [1.0]}
   # N = 10
   - {env: [waterworld], agents: [10], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
   - {env: [waterworld], agents: [10], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [waterworld], agents: [10], algo: [maddpg, fle, ps_ddpg]}
   - {env: [waterworld], agents: [10], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [10], algo: [fle], mi_coef: [0.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003], preact_l2: [0.001]}
   - {env: [waterworld], agents: [10], algo: [fle], mi_coef: [1.0]}
   # N = 2
   - {env: [waterworld], agents: [2], algo: [fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
   - {env: [waterworld], agents: [2], algo: [maddpg], ou_corr: [1.0], out_init: [0.003]}
   - {env: [waterworld], agents: [2], algo: [maddpg, fle, ps_ddpg]}
   - {env: [waterworld], agents: [2], algo: [maddpg], ou_corr: [1.0]}
+  - {env: [waterworld], agents: [2], algo: [fle], mi_coef: [0.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003], preact_l2: [0.001]}
   - {env: [waterworld], agents: [2], algo: [fle], mi_coef: [1.0]}

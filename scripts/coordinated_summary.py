@@ -39,17 +39,22 @@ ARMS = {
     "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0},
     "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0},
     "FLE coordinated": {"algo": "fle", **COORDINATED},
+    # configs/coordinated_long.yaml's added arm: no latent-usage term, the first author's pre-tanh penalty
+    "FLE coordinated-2": {"algo": "fle", **COORDINATED, "mi_coef": 0.0, "preact_l2": 0.001},
 }
 # the planned comparisons, one Holm family: (name, arm a, arm b)
 PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
            ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
            ("C3", "FLE coordinated", "FLE (paper's text)"),
            ("C4", "MADDPG, broadcast OU", "MADDPG (independent OU)")]
+# configs/coordinated_long.yaml's second family, Holm over its own two
+SECOND = [("C5", "FLE coordinated-2", "MADDPG, broadcast OU + out_init"),
+          ("C6", "FLE coordinated-2", "FLE coordinated")]
 
 
 def arm_of(config: dict) -> str | None:
     for label, want in ARMS.items():
-        if all(config.get(k, 0.0 if k in ("ou_corr", "latent_skip", "mi_coef") else None) == v
+        if all(config.get(k, 0.0 if k in ("ou_corr", "latent_skip", "mi_coef", "preact_l2") else None) == v
                for k, v in want.items()):
             return label
     return None
@@ -135,6 +140,8 @@ def main() -> int:
         if a in finals and b in finals:
             tests.append((name, a, b, compare(finals[a], finals[b])))
     adjust([c for *_, c in tests])
+    second = [(name, a, b, compare(finals[a], finals[b])) for name, a, b in SECOND if a in finals and b in finals]
+    adjust([c for *_, c in second])
 
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
              f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
@@ -157,14 +164,22 @@ def main() -> int:
     lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
               "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for name, a, b, c in tests:
-        diff = np.mean(finals[a]) - np.mean(finals[b])
-        lines.append(f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
-                     f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
+    def test_rows(family):
+        for name, a, b, c in family:
+            diff = np.mean(finals[a]) - np.mean(finals[b])
+            yield (f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
+                   f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
+
+    lines += test_rows(tests)
+    if second:
+        lines += ["", "## The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)", "",
+                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(second)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,
-        "finals": finals, "tests": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in tests]},
+        "finals": finals, "tests": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in tests],
+        "second_family": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in second]},
         indent=1, default=float) + "\n")
 
     plt = pyplot()

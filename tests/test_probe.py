@@ -12,6 +12,7 @@ from fle.algos.exploration import ExploreStats, OUNoise
 from fle.cli import main
 from fle.config import build_config
 from fle.envs.base import StepResult, VecEnv
+from fle.runs import RunFolder
 from fle.training import make_config
 
 from test_algos import ACT, N, OBS, make  # the tiny learners of the gradient-flow tests
@@ -328,3 +329,36 @@ def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_ru
     (bare / "config.yaml").write_text((trained_run / "config.yaml").read_text())
     assert main(["probe", "--run", str(bare)]) == 2
     assert "has no latest checkpoint" in capsys.readouterr().err
+
+
+def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothing_when_equal(tmp_path):
+    # scripts/latent_decorrelation.py (docs/exploration.md, "Why the shared push fades")
+    from conftest import TINY
+    from test_report import script
+
+    from fle.runs import load_checkpoint, save_checkpoint
+    from fle.training import make_learner, resolve_device
+
+    run = tmp_path / "fle"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "fle", "--steps", "100", "--out", str(run),
+                 *TINY, "--set", "latent_skip=0.5", "--set", "latent_corr=0.85", "--set", "mi_coef=1"]) == 0
+    split = script("latent_decorrelation").decompose
+    trained = split(str(run), episodes=2, seed=0)
+    assert trained["env_steps"] == 100 and 0 < trained["skip_cos"] < 1  # 100 steps: the maps began to part
+    assert trained["full_std"] > 0 and trained["skip_linear_std"] > 0 and trained["decoder_std"] > 0
+    # the same run with its maps made equal again: "tied" is then the run itself
+    state = load_checkpoint(run / "checkpoints" / "latest.pt")
+    cfg = make_config(RunFolder(run).read_config())
+    env = probe_mod.make_env(cfg, 1, 0)
+    learner = make_learner(cfg, env, resolve_device("cpu"))
+    env.close()
+    learner.load_full_state(state["learner"])
+    with torch.no_grad():
+        w = learner.actor.decoder.skip.weights[0]
+        w.copy_(w[:1].expand_as(w))
+    save_checkpoint(run / "checkpoints" / "latest.pt", {**state, "learner": learner.full_state()})
+    tied = split(str(run), episodes=2, seed=0)
+    assert tied["skip_cos"] == pytest.approx(1.0)
+    assert tied["tied_std"] == pytest.approx(tied["full_std"], rel=1e-5)
+    assert tied["tied_corr"] == pytest.approx(tied["full_corr"], rel=1e-5)
+    assert tied["skip_linear_corr"] == pytest.approx(1.0, abs=1e-6)  # one map, one z_g: one push

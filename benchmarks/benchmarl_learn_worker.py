@@ -10,7 +10,8 @@ Usage::
     python benchmarl_learn_worker.py learn '<settings JSON>'    # one run; writes settings['out']
 
 Settings of ``learn`` (all required): task, n_agents, frames, eval_interval, eval_episodes, seed,
-threads (int or null), share_params, out (a JSON file). Everything else is BenchMARL 1.5.2's yaml
+threads (int or null), share_params, out (a JSON file); optional: task_overrides (scenario settings
+that replace the task yaml's). Everything else is BenchMARL 1.5.2's yaml
 default (experiment, MADDPG, MLP of 256-256 tanh for both networks, the task's yaml), and the
 file written records all of it as BenchMARL resolved it, so the side-by-side table is read from
 BenchMARL, not assumed.
@@ -121,6 +122,7 @@ def _learn(s: dict) -> dict:
     model = MlpConfig.get_from_yaml()  # 256-256 tanh, for the policy and (the same config) the critic
     task = _task(s["task"])
     task.config["n_agents"] = int(s["n_agents"])
+    task.config.update(s.get("task_overrides") or {})
 
     record = {"complete": False, "settings": s, "versions": _versions(), "evals": [],
               "experiment": _plain(dataclasses.asdict(exp)), "algorithm": _plain(dataclasses.asdict(algo)),

@@ -100,6 +100,23 @@ def matched_config(task: str, agents: int, frames: int, eval_interval: int, task
     }
 
 
+def with_task_sets(task: str, task_config: dict, sets: list[str]) -> dict:
+    """BenchMARL's task yaml with ``--task-set KEY=VALUE`` applied (values read as YAML), for both
+    sides; a key the yaml does not have, or ``n_agents`` (``--agents``), is refused."""
+    out = dict(task_config)
+    for item in sets:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ConfigError(f"--task-set: got {item!r}, expected KEY=VALUE")
+        if key == "n_agents":
+            raise ConfigError("--task-set n_agents: the team size is --agents")
+        if key not in task_config:
+            raise ConfigError(f"--task-set {key}: BenchMARL's {task} yaml has no such setting; it has "
+                              f"{', '.join(k for k in task_config if k != 'n_agents')}")
+        out[key] = yaml.safe_load(text)
+    return out
+
+
 def check_action_range(task: str, agents: int, task_config: dict) -> None:
     """Refuse a task whose agents' actions do not span [-1, 1]: there the two sides' noise scales
     would differ (ours is in units of the [-1, 1] action, BenchMARL's in the env's)."""
@@ -115,10 +132,12 @@ def check_action_range(task: str, agents: int, task_config: dict) -> None:
                           "actions span [-1, 1] (balance, navigation, transport, wheel)")
 
 
-def _run_benchmarl(out: Path, task: str, agents: int, frames: int, eval_interval: int, seed: int, threads: int) -> None:
+def _run_benchmarl(out: Path, task: str, agents: int, frames: int, eval_interval: int, seed: int, threads: int,
+                   task_overrides: dict | None = None) -> None:
     py = benchmarl_ref.ensure_benchmarl_venv()
     settings = {"task": task, "n_agents": agents, "frames": frames, "eval_interval": eval_interval,
                 "eval_episodes": 10, "seed": seed, "threads": threads, "share_params": False,
+                "task_overrides": task_overrides or {},
                 "out": str(out.resolve())}  # the worker runs in a folder of its own
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="benchmarl-learn-") as cwd:
@@ -151,21 +170,32 @@ def cmd_run(args) -> int:
         # else BenchMARL's last evaluation comes before the end and ours at it: finals at other frames
         raise ConfigError(f"--frames ({args.frames}) must be a multiple of --eval-interval ({args.eval_interval})")
     out = Path(args.out)
-    task_config = benchmarl_task_config(args.task)
+    yaml_config = benchmarl_task_config(args.task)
+    task_config = with_task_sets(args.task, yaml_config, args.task_set)
+    overrides = {k: v for k, v in task_config.items() if yaml_config.get(k) != v}
     agents = args.agents or int(task_config["n_agents"])
     check_action_range(args.task, agents, task_config)
     config = matched_config(args.task, agents, args.frames, args.eval_interval, task_config, args.threads)
+    study = {"task": args.task, "agents": agents, "frames": args.frames, "eval_interval": args.eval_interval,
+             "task_overrides": overrides}
+    if (out / "plan.json").exists():  # a resumed study: its seeds must not be mixed with another's
+        old = json.loads((out / "plan.json").read_text())
+        old.setdefault("task_overrides", {})
+        differ = [k for k in study if old.get(k) != study[k]]
+        if differ:
+            raise ConfigError(f"--out: '{out}' holds a study with other {', '.join(differ)}; use another --out")
     out.mkdir(parents=True, exist_ok=True)
     (out / "fle_config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     (out / "plan.json").write_text(json.dumps({"task": args.task, "agents": agents, "frames": args.frames,
                                                "eval_interval": args.eval_interval, "seeds": args.seeds,
                                                "benchmarl_task_config": task_config,
+                                               "task_overrides": overrides,
                                                "not_matched": NOT_MATCHED}, indent=1))
     for seed in args.seeds:
         theirs = out / "benchmarl" / f"s{seed}.json"
         if args.side in ("both", "benchmarl") and not _complete_benchmarl(theirs):
             print(f"BenchMARL, seed {seed} ...", file=sys.stderr, flush=True)
-            _run_benchmarl(theirs, args.task, agents, args.frames, args.eval_interval, seed, args.threads)
+            _run_benchmarl(theirs, args.task, agents, args.frames, args.eval_interval, seed, args.threads, overrides)
         ours = out / "fle" / f"s{seed}"
         if args.side in ("both", "fle") and not _complete_ours(ours):
             print(f"fle, seed {seed} ...", file=sys.stderr, flush=True)
@@ -257,7 +287,8 @@ def cmd_report(args) -> int:
                                   "frames_per_s": fps, "frames_per_s_mean": sum(fps) / len(fps) if fps else None}
     ax.set_xlabel("frames (env steps over all copies)")
     ax.set_ylabel("evaluation return (team, 10 episodes)")
-    ax.set_title(f"vmas:{plan['task']}, N = {plan['agents']}: MADDPG, BenchMARL's settings")
+    changed = "".join(f", {k} {v}" for k, v in plan.get("task_overrides", {}).items())
+    ax.set_title(f"vmas:{plan['task']}, N = {plan['agents']}{changed}: MADDPG, BenchMARL's settings")
     ax.legend()
     fig.tight_layout()
     fig.savefig(out / "curves.png", dpi=120)
@@ -410,6 +441,8 @@ def build_parser() -> ArgParser:
     r.add_argument("--seeds", type=bounded(int, min=0), nargs="+", default=[0, 1, 2])
     r.add_argument("--side", choices=("both", "benchmarl", "fle"), default="both")
     r.add_argument("--threads", type=bounded(int, min=1), default=1, help="torch threads on both sides")
+    r.add_argument("--task-set", action="append", default=[], metavar="KEY=VALUE",
+                   help="a scenario setting of BenchMARL's task yaml changed on both sides (e.g. package_mass=5)")
     r.add_argument("--out", required=True, help="the study's folder")
     rep = sub.add_parser("report", help="curves, finals and frames/s of a study's folder")
     rep.add_argument("dir")

@@ -249,3 +249,31 @@ def test_learning_side_by_side_gives_benchmarls_worker_an_absolute_record_path(t
     monkeypatch.chdir(tmp_path)
     learn._run_benchmarl(Path("study") / "benchmarl" / "s3.json", "balance", 4, 12000, 6000, 3, 1)
     assert seen["out"] == str(tmp_path / "study" / "benchmarl" / "s3.json") and Path(seen["out"]).is_absolute()
+
+
+def test_learning_side_by_side_task_sets_change_the_yaml_on_both_sides(monkeypatch):
+    learn = benchmark("learn_benchmarl", monkeypatch)
+    yaml_config = {"max_steps": 100, "n_agents": 4, "package_mass": 50, "package_width": 0.15}
+    changed = learn.with_task_sets("transport", yaml_config, ["package_mass=5", "package_width=0.3"])
+    assert changed == {**yaml_config, "package_mass": 5, "package_width": 0.3} and yaml_config["package_mass"] == 50
+    from fle.config import build_config
+
+    cfg = build_config(learn.matched_config("transport", 4, 120_000, 60_000, changed))
+    assert cfg.env_settings["package_mass"] == 5 and cfg.env_settings["package_width"] == 0.3
+    for sets, message in ((["package_mas=5"], "no such setting; it has max_steps, package_mass"),
+                          (["n_agents=2"], "is --agents"), (["package_mass"], "expected KEY=VALUE")):
+        with pytest.raises(ConfigError, match=message):
+            learn.with_task_sets("transport", yaml_config, sets)
+
+
+def test_learning_side_by_side_refuses_to_mix_two_studies_in_one_folder(tmp_path, capsys, monkeypatch):
+    refenv, learn = benchmark("refenv", monkeypatch), benchmark("learn_benchmarl", monkeypatch)
+    monkeypatch.setattr(learn, "benchmarl_task_config", lambda task: {"max_steps": 100, "n_agents": 4, "package_mass": 50})
+    monkeypatch.setattr(learn, "check_action_range", lambda *a: None)
+    (tmp_path / "plan.json").write_text(json.dumps({"task": "transport", "agents": 4, "frames": 12000,
+                                                    "eval_interval": 6000, "seeds": [0]}))
+    argv = ["run", "--task", "transport", "--frames", "12000", "--eval-interval", "6000", "--seeds", "0",
+            "--side", "fle", "--out", str(tmp_path), "--task-set", "package_mass=5"]
+    assert refenv.run(learn.main, argv) == 2
+    err = capsys.readouterr().err
+    assert "holds a study with other task_overrides" in err and err.count("\n") == 1

@@ -251,28 +251,18 @@ def check_writable(out: Path) -> None:
 def cmd_eval(args) -> int:
     import torch
 
-    from fle.runs import RunFolder, atomic_write_text, load_checkpoint
-    from fle.training import evaluate, make_config, make_env, make_learner, resolve_device
+    from fle.runs import atomic_write_text
+    from fle.training import evaluate, read_trained
 
     episodes, seed = args.episodes, args.seed
-    run = RunFolder(args.run_dir)
-    cfg = make_config(run.read_config())
+    trained = read_trained(args.run_dir, args.checkpoint)
+    cfg, path = trained.cfg, trained.path
     mode = chosen_eval_mode(cfg.algo, args.latent, args.noise)
-    path = run.best if args.checkpoint == "best" else run.latest
-    state = load_checkpoint(path)
-    env = make_env(cfg, 1, seed)
-    learner = make_learner(cfg, env, resolve_device(cfg.device))
-    env.close()
-    try:
-        learner.load_full_state(state["learner"])
-    except (KeyError, RuntimeError, ValueError) as exc:
-        from fle.runs import RunError
-
-        raise RunError(f"checkpoint '{path}' does not match this run's config ({type(exc).__name__})") from None
+    learner = trained.learner()
     with torch.no_grad():
         result = evaluate(learner, cfg, episodes, seed=seed, mode=mode, progress=episodes > 16)
-    result.update({"checkpoint": str(path), "seed": seed, "env_steps": state["counters"]["env_steps"]})
-    atomic_write_text(run.path / "eval.json", json.dumps(result, indent=2) + "\n")
+    result.update({"checkpoint": str(path), "seed": seed, "env_steps": trained.env_steps})
+    atomic_write_text(trained.run.path / "eval.json", json.dumps(result, indent=2) + "\n")
     print(f"return: {result['return_mean']:.2f} ± {result['return_se']:.2f} over {episodes} episodes")
     for k, v in result["stats"].items():
         print(f"{k}: {v:.4g}")

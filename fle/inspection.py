@@ -45,10 +45,10 @@ from fle.algos import ALGOS
 from fle.config import Config
 from fle.diagnostics import LATENT_COLUMNS, PROBE_LATENTS, SATURATED, latent_diagnostics
 from fle.fields import ArgParser, ConfigError, bounded
-from fle.runs import RunError, RunFolder, load_checkpoint, read_metrics
+from fle.runs import RunError, RunFolder, read_metrics
 from fle.envs.registry import get_env_spec, resolve_settings
 from fle.envs.two_cars import pair_mode_shares
-from fle.training import make_config, make_env, make_learner, make_probe_states
+from fle.training import make_config, make_env, make_probe_states, read_trained
 
 DPI = 90
 AGENT_MARKERS = ("o", "s", "^")  # the trajectory plot shows at most this many agents
@@ -116,26 +116,13 @@ class Loaded:
 
 
 def load_run(run_dir: str, checkpoint: str = "latest") -> Loaded:
-    """The run's config and checkpoint through the trainer's own builders. On the CPU whatever
+    """The run's config and checkpoint through the trainer's own loader. On the CPU whatever
     device the run trained on: inspection is a few small forward passes, and the latent draws
     then repeat exactly on any machine."""
-    run = RunFolder(run_dir)
-    if not run.path.is_dir():
-        raise RunError(f"'{run.path}' is not a folder")
-    cfg = make_config(run.read_config())
-    if cfg.torch_threads:  # as the run trained: small networks are fastest on few threads
-        torch.set_num_threads(cfg.torch_threads)
-    path = run.best if checkpoint == "best" else run.latest
-    state = load_checkpoint(path)
-    env = make_env(cfg, 1, cfg.seed)
-    learner = make_learner(cfg, env, torch.device("cpu"))
-    env.close()
-    try:
-        learner.load_full_state(state["learner"])
-        env_steps = int(state["counters"]["env_steps"])
-    except (KeyError, RuntimeError, ValueError, TypeError) as exc:
-        raise RunError(f"checkpoint '{path}' does not match this run's config ({type(exc).__name__})") from None
-    return Loaded(run, cfg, learner, checkpoint, env_steps)
+    trained = read_trained(run_dir, checkpoint)
+    if trained.cfg.torch_threads:  # as the run trained: small networks are fastest on few threads
+        torch.set_num_threads(trained.cfg.torch_threads)
+    return Loaded(trained.run, trained.cfg, trained.learner(device=torch.device("cpu")), checkpoint, trained.env_steps)
 
 
 def require_waterworld(loaded: Loaded, command: str, agents: int | None = None) -> None:

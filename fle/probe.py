@@ -36,8 +36,7 @@ import torch
 from fle.algos.exploration import OUNoise
 from fle.config import Config
 from fle.fields import ArgParser, ConfigError, bounded, parse_sets
-from fle.runs import RunError
-from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything
+from fle.training import Trained, make_config, make_env, make_learner, read_trained, resolve_device, seed_everything
 
 SCHEMES = ("ou", "algo", "none")
 
@@ -96,24 +95,20 @@ class ZeroPolicy:
         return np.clip(base + self.noise.sample(), -1.0, 1.0), base
 
 
-def probe(cfg: Config, scheme: str, episodes: int, seed: int, state: dict | None = None) -> dict:
+def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained | None = None) -> dict:
     """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``.
-    ``state``: a checkpoint (``fle.runs.load_checkpoint``) whose learner scheme ``algo`` probes."""
+    ``trained``: a run's checkpoint (``fle.training.read_trained``) whose learner scheme ``algo`` probes."""
     if scheme not in SCHEMES:
         raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
     rng = seed_everything(seed)
     env = make_env(cfg, episodes, seed)
     try:
         if scheme == "algo":
-            learner = make_learner(cfg, env, resolve_device(cfg.device))
-            if state is not None:
-                try:
-                    learner.load_full_state(state["learner"])
-                except (KeyError, RuntimeError, ValueError) as exc:
-                    raise RunError(f"--run: the checkpoint does not fit the run's config ({type(exc).__name__})") from None
+            # built after the seeding, trained or not, so that the draws follow in one order
+            learner = make_learner(cfg, env, resolve_device(cfg.device)) if trained is None else trained.learner(env)
             learner.start_exploring(episodes, rng)
-            if state is not None and hasattr(learner.noise, "steps"):
-                learner.noise.steps = int(state.get("noise", {}).get("steps", 0))  # the annealing's clock
+            if trained is not None and hasattr(learner.noise, "steps"):
+                learner.noise.steps = int(trained.state.get("noise", {}).get("steps", 0))  # the annealing's clock
 
             @torch.no_grad()
             def explore(obs):
@@ -191,33 +186,26 @@ def build_parser() -> ArgParser:
     return p
 
 
-def trained(args) -> tuple[Config, dict]:
+def trained(args) -> Trained:
     """``--run``: the run's config and checkpoint."""
-    from fle.runs import RunFolder, load_checkpoint
-
     given = [flag for flag, v in (("ENV", args.env), ("--agents", args.agents), ("--algo", args.algo),
                                   ("--preset", args.preset), ("--rho", args.rho), ("--set", args.set)) if v]
     if given or args.explore not in (None, "algo"):
         raise ConfigError(f"--run probes the run's own learner with its own config: leave out "
                           f"{', '.join(given) or '--explore'}")
-    run = RunFolder(args.run)
-    if not run.exists():
-        raise RunError(f"--run: '{args.run}' is not a run folder (no config.yaml)")
-    path = run.best if args.checkpoint == "best" else run.latest
-    if not path.exists():
-        raise RunError(f"--run: '{run.path}' has no {args.checkpoint} checkpoint ({path.name})")
-    return make_config(run.read_config()), load_checkpoint(path)
+    return read_trained(args.run, args.checkpoint, flag="--run")
 
 
 def main(argv: list[str]) -> int:
     args = build_parser().parse_args(argv)
     if args.run is not None:
-        cfg, state = trained(args)
+        run = trained(args)
+        cfg = run.cfg
         args.explore = "algo"
     elif args.env is None:
         raise ConfigError("probe: name an environment (see `fle list`), or a trained run with --run RUN_DIR")
     else:
-        cfg, state = None, None
+        cfg, run = None, None
     args.explore = args.explore or "ou"
     if args.explore not in SCHEMES:
         raise ConfigError(f"--explore: got {args.explore!r}, expected one of {', '.join(SCHEMES)}")
@@ -236,13 +224,13 @@ def main(argv: list[str]) -> int:
         cfg = make_config(layer, sets)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
-    result = probe(cfg, args.explore, args.episodes, args.seed, state)
+    result = probe(cfg, args.explore, args.episodes, args.seed, run)
     rows = result["episodes"]
     keys = [k for k in rows[0] if k != "episode"]
     what = {"ou": f"zero policy + OU (rho {cfg.ou_corr:g})", "none": "zero policy, no exploration",
             "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
-    if state is not None:
-        what = f"{cfg.algo} trained {state['counters']['env_steps']:,} env steps ({args.run}), its own exploration"
+    if run is not None:
+        what = f"{cfg.algo} trained {run.env_steps:,} env steps ({args.run}), its own exploration"
     print(f"probe: {cfg.env} N={cfg.agents}, {what}, {args.episodes} episodes, seed {args.seed}")
     if not args.summary_only:
         print("episode " + " ".join(f"{k:>12s}" for k in keys))
@@ -252,7 +240,7 @@ def main(argv: list[str]) -> int:
     if args.json:
         try:
             with open(args.json, "w", encoding="utf-8") as fh:
-                trained_at = {"run": str(args.run), "env_steps": state["counters"]["env_steps"]} if state else {}
+                trained_at = {"run": str(args.run), "env_steps": run.env_steps} if run else {}
                 json.dump({"env": cfg.env, "agents": cfg.agents, "explore": args.explore, "algo": cfg.algo,
                            "ou_corr": cfg.ou_corr, "seed": args.seed, **trained_at, **result}, fh, indent=1)
                 fh.write("\n")

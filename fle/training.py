@@ -7,6 +7,7 @@ import random
 import signal
 import time
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -75,6 +76,56 @@ def make_env(cfg: Config, n_envs: int, seed: int | None, workers: int = 0):
 
 def make_learner(cfg: Config, env, device: torch.device):
     return ALGOS[cfg.algo].cls(cfg, env.n_agents, env.obs_dim, env.act_dim, device)
+
+
+@dataclass
+class Trained:
+    """A run read back for use after training (``fle eval``, ``fle probe --run``, ``fle inspect``,
+    ``fle render``, scripts): its folder, config, and one checkpoint's path and state."""
+
+    run: RunFolder
+    cfg: Config
+    path: Path
+    state: dict
+    env_steps: int
+
+    def learner(self, env=None, device: torch.device | None = None) -> torch.nn.Module:
+        """A learner for the run's config holding the checkpoint's weights, optimisers and
+        normalisers, built for ``env`` (default: one copy of the run's env; the learner reads only
+        its dimensions) on ``device`` (default: the run's). Built anew at each call, so that a
+        caller that seeds first draws its learner's initial weights in its own order."""
+        own = env is None
+        env = make_env(self.cfg, 1, self.cfg.seed) if own else env
+        try:
+            learner = make_learner(self.cfg, env, resolve_device(self.cfg.device) if device is None else device)
+        finally:
+            if own:
+                env.close()
+        try:
+            learner.load_full_state(self.state["learner"])
+        except (KeyError, RuntimeError, ValueError, TypeError) as exc:
+            raise RunError(f"checkpoint '{self.path}' does not match this run's config ({type(exc).__name__})") from None
+        return learner
+
+
+def read_trained(run_dir, checkpoint: str = "latest", flag: str = "") -> Trained:
+    """The run's config and its ``checkpoint`` ('latest' or 'best'), checked: each failure is one
+    ``RunError`` (no folder, no config, no such checkpoint, a damaged one), prefixed by ``flag``,
+    the option that named the folder, where there is one."""
+    at = f"{flag}: " if flag else ""
+    run = RunFolder(run_dir)
+    if not run.path.is_dir():
+        raise RunError(f"{at}'{run.path}' is not a folder")
+    cfg = make_config(run.read_config())
+    path = run.best if checkpoint == "best" else run.latest
+    if not path.is_file():
+        raise RunError(f"{at}'{run.path}' has no {checkpoint} checkpoint ({path.name})")
+    state = load_checkpoint(path)
+    try:
+        env_steps = int(state["counters"]["env_steps"])
+    except (KeyError, TypeError, ValueError):
+        raise RunError(f"checkpoint '{path}' has no env-step counter: not a complete fle checkpoint") from None
+    return Trained(run, cfg, path, state, env_steps)
 
 
 def make_buffer(cfg: Config, env) -> ReplayBuffer:

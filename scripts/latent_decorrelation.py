@@ -29,23 +29,22 @@ import numpy as np
 import torch
 
 from fle.probe import PerturbationStats
-from fle.runs import RunFolder, load_checkpoint
-from fle.training import make_config, make_env, make_learner, resolve_device, seed_everything
+from fle.fields import ConfigError
+from fle.runs import RunError
+from fle.training import make_env, read_trained, seed_everything
 
 VARIANTS = ("full", "skip", "decoder", "skip_linear", "tied")
 
 
 def decompose(run_dir: str, episodes: int, seed: int) -> dict:
-    run = RunFolder(run_dir)
-    cfg = make_config(run.read_config())
+    trained = read_trained(run_dir)
+    cfg = trained.cfg
     if cfg.algo != "fle" or cfg.latent_skip == 0:
-        raise SystemExit(f"error: {run_dir}: needs an FLE run with latent_skip > 0 (got {cfg.algo}, "
-                         f"latent_skip {cfg.latent_skip})")
-    state = load_checkpoint(run.latest)
+        raise RunError(f"'{run_dir}' needs to be an FLE run with latent_skip > 0 (got {cfg.algo}, "
+                       f"latent_skip {cfg.latent_skip})")
     rng = seed_everything(seed)
     env = make_env(cfg, episodes, seed)
-    learner = make_learner(cfg, env, resolve_device(cfg.device))
-    learner.load_full_state(state["learner"])
+    learner = trained.learner(env)
     learner.start_exploring(episodes, rng)
     dec = learner.actor.decoder
     w = dec.skip.weights[0]  # [N, latent_dim, act_dim]
@@ -93,7 +92,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             finished |= (res.terminated | res.truncated) & live
             obs = res.obs
     env.close()
-    out = {"run": run_dir, "env_steps": state["counters"]["env_steps"], "agents": n,
+    out = {"run": run_dir, "env_steps": trained.env_steps, "agents": n,
            "skip_cos": float(cos[iu[0], iu[1]].mean().detach()), "skip_norm": float(w.norm(dim=1).mean().detach()),
            "saturated": saturated / max(counted, 1)}
     for k, s in stats.items():
@@ -109,7 +108,11 @@ def main(argv=None) -> int:
     p.add_argument("--json", help="write the rows here")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
-    rows = [decompose(r, args.episodes, args.seed) for r in args.runs]
+    try:
+        rows = [decompose(r, args.episodes, args.seed) for r in args.runs]
+    except (RunError, ConfigError) as exc:
+        print(f"latent_decorrelation: {exc}", file=sys.stderr)
+        return 2
     cols = ["env_steps", "skip_cos", "skip_norm", "saturated"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
     print("| run | " + " | ".join(cols) + " |")
     print("| --- |" + " --- |" * len(cols))

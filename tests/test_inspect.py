@@ -169,7 +169,7 @@ def test_damaged_checkpoint(runs, tmp_path, capsys):
     (broken / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
     bad_input(capsys, ["heatmap", str(broken)], "is damaged or not an fle checkpoint")
     (broken / "checkpoints" / "latest.pt").unlink()
-    bad_input(capsys, ["trajectories", str(broken)], "no checkpoint at")
+    bad_input(capsys, ["trajectories", str(broken)], "has no latest checkpoint (latest.pt)")
 
 
 def test_wrong_env_and_agents(runs, other_runs, capsys):

@@ -2,6 +2,7 @@
 
 import json
 import math
+import shutil
 
 import numpy as np
 import pytest
@@ -12,7 +13,6 @@ from fle.algos.exploration import ExploreStats, OUNoise
 from fle.cli import main
 from fle.config import build_config
 from fle.envs.base import StepResult, VecEnv
-from fle.runs import RunFolder
 from fle.training import make_config
 
 from test_algos import ACT, N, OBS, make  # the tiny learners of the gradient-flow tests
@@ -275,34 +275,30 @@ def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
     import argparse
     import dataclasses
 
-    from fle.training import make_learner, resolve_device
-
-    cfg, state = probe_mod.trained(argparse.Namespace(
+    run = probe_mod.trained(argparse.Namespace(
         run=str(trained_run), checkpoint="latest", env=None, agents=None, algo=None, preset=None, rho=None, set=[],
         explore=None))
+    cfg, state = run.cfg, run.state
     assert state["noise"]["steps"] >= 50  # past the annealing: sigma 0.05, a quarter of ou_sigma's 0.2
-    env = probe_mod.make_env(cfg, 1, 0)
-    learner = make_learner(cfg, env, resolve_device("cpu"))
-    env.close()
-    learner.load_full_state(state["learner"])
+    learner = run.learner(device=torch.device("cpu"))
 
-    def with_output(bias):  # the run's state with its actor's last layer set: tanh(bias) everywhere
+    def with_output(bias):  # the run's checkpoint with its actor's last layer set: tanh(bias) everywhere
         with torch.no_grad():
             learner.actor.weights[-1].zero_()
             learner.actor.biases[-1].fill_(bias)
-        return {**state, "learner": learner.full_state()}
+        return dataclasses.replace(run, state={**state, "learner": learner.full_state()})
 
-    def std(s, steps=None):
+    def std(r, steps=None):
         if steps is not None:
-            s = {**s, "noise": {**s["noise"], "steps": steps}}
-        return probe_mod.probe(cfg, "algo", 4, seed=3, state=s)["summary"]["action_std"][0]
+            r = dataclasses.replace(r, state={**r.state, "noise": {**r.state["noise"], "steps": steps}})
+        return probe_mod.probe(cfg, "algo", 4, seed=3, trained=r)["summary"]["action_std"][0]
 
     zero = with_output(0.0)
     # the run's clock: past the annealing, the noise of a zero policy is the constant-sigma process
     # at ou_sigma_end (the same draws); from a clock at 0 it would still be annealing from 0.2
     constant = dataclasses.replace(cfg, ou_sigma=0.05, ou_sigma_end=None)
     annealed = std(zero)
-    assert annealed == pytest.approx(probe_mod.probe(constant, "algo", 4, seed=3, state=zero)["summary"]["action_std"][0],
+    assert annealed == pytest.approx(probe_mod.probe(constant, "algo", 4, seed=3, trained=zero)["summary"]["action_std"][0],
                                      rel=1e-6)
     assert std(zero, steps=0) > 1.3 * annealed
     # the run's weights: an actor saturated at +1 leaves the noise only its negative half, min(n, 0),
@@ -323,7 +319,7 @@ def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_ru
         assert message in err and err.count("\n") == 1 and "Traceback" not in err
     assert main(["probe", "--run", str(trained_run), "--checkpoint", "best", "--episodes", "1", "--summary-only"]) == 0
     assert main(["probe", "--run", str(tmp_path / "none")]) == 2
-    assert "not a run folder" in capsys.readouterr().err
+    assert "--run: " in (err := capsys.readouterr().err) and "is not a folder" in err
     bare = tmp_path / "bare"  # a run folder without checkpoints
     bare.mkdir()
     (bare / "config.yaml").write_text((trained_run / "config.yaml").read_text())
@@ -336,8 +332,8 @@ def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothi
     from conftest import TINY
     from test_report import script
 
-    from fle.runs import load_checkpoint, save_checkpoint
-    from fle.training import make_learner, resolve_device
+    from fle.runs import save_checkpoint
+    from fle.training import read_trained
 
     run = tmp_path / "fle"
     assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "fle", "--steps", "100", "--out", str(run),
@@ -347,18 +343,36 @@ def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothi
     assert trained["env_steps"] == 100 and 0 < trained["skip_cos"] < 1  # 100 steps: the maps began to part
     assert trained["full_std"] > 0 and trained["skip_linear_std"] > 0 and trained["decoder_std"] > 0
     # the same run with its maps made equal again: "tied" is then the run itself
-    state = load_checkpoint(run / "checkpoints" / "latest.pt")
-    cfg = make_config(RunFolder(run).read_config())
-    env = probe_mod.make_env(cfg, 1, 0)
-    learner = make_learner(cfg, env, resolve_device("cpu"))
-    env.close()
-    learner.load_full_state(state["learner"])
+    saved = read_trained(run)
+    learner = saved.learner()
     with torch.no_grad():
         w = learner.actor.decoder.skip.weights[0]
         w.copy_(w[:1].expand_as(w))
-    save_checkpoint(run / "checkpoints" / "latest.pt", {**state, "learner": learner.full_state()})
+    save_checkpoint(saved.path, {**saved.state, "learner": learner.full_state()})
     tied = split(str(run), episodes=2, seed=0)
     assert tied["skip_cos"] == pytest.approx(1.0)
     assert tied["tied_std"] == pytest.approx(tied["full_std"], rel=1e-5)
     assert tied["tied_corr"] == pytest.approx(tied["full_corr"], rel=1e-5)
     assert tied["skip_linear_corr"] == pytest.approx(1.0, abs=1e-6)  # one map, one z_g: one push
+
+
+def test_a_checkpoint_of_another_config_is_one_line_for_every_reader(trained_run, tmp_path, capsys):
+    # fle.training.read_trained serves fle eval, fle probe --run and the scripts alike
+    other = tmp_path / "other"
+    shutil.copytree(trained_run, other)
+    cfg = (other / "config.yaml").read_text()
+    assert "actor_hidden:\n- 16\n" in cfg  # TINY's
+    (other / "config.yaml").write_text(cfg.replace("actor_hidden:\n- 16\n", "actor_hidden:\n- 17\n"))
+    for argv in (["eval", str(other), "--episodes", "1"], ["probe", "--run", str(other), "--episodes", "1"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert "does not match this run's config" in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (other / "eval.json").exists()
+
+
+def test_latent_decorrelation_refuses_a_run_without_the_skip_path(trained_run, capsys):
+    from test_report import script
+
+    assert script("latent_decorrelation").main([str(trained_run)]) == 2
+    err = capsys.readouterr().err
+    assert "needs to be an FLE run with latent_skip > 0 (got maddpg" in err and err.count("\n") == 1

@@ -25,6 +25,7 @@ what a design explores *after* training, beside what it explored at step 0."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -97,7 +98,8 @@ class ZeroPolicy:
 
 def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained | None = None) -> dict:
     """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``.
-    ``trained``: a run's checkpoint (``fle.training.read_trained``) whose learner scheme ``algo`` probes."""
+    ``trained``: a run's checkpoint (``fle.training.read_trained``) whose learner scheme ``algo``
+    probes, built for ``cfg`` (the run's own config, or one that differs in its exploration only)."""
     if scheme not in SCHEMES:
         raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
     rng = seed_everything(seed)
@@ -105,7 +107,8 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained |
     try:
         if scheme == "algo":
             # built after the seeding, trained or not, so that the draws follow in one order
-            learner = make_learner(cfg, env, resolve_device(cfg.device)) if trained is None else trained.learner(env)
+            learner = (make_learner(cfg, env, resolve_device(cfg.device)) if trained is None
+                       else dataclasses.replace(trained, cfg=cfg).learner(env))
             learner.start_exploring(episodes, rng)
             if trained is not None and hasattr(learner.noise, "steps"):
                 learner.noise.steps = int(trained.state.get("noise", {}).get("steps", 0))  # the annealing's clock

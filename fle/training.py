@@ -88,6 +88,7 @@ class Trained:
     path: Path
     state: dict
     env_steps: int
+    flag: str = ""  # the option that named the folder, which prefixes the errors
 
     def learner(self, env=None, device: torch.device | None = None) -> torch.nn.Module:
         """A learner for the run's config holding the checkpoint's weights, optimisers and
@@ -104,7 +105,8 @@ class Trained:
         try:
             learner.load_full_state(self.state["learner"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
-            raise RunError(f"checkpoint '{self.path}' does not match this run's config ({type(exc).__name__})") from None
+            at = f"{self.flag}: " if self.flag else ""
+            raise RunError(f"{at}checkpoint '{self.path}' does not match this run's config ({type(exc).__name__})") from None
         return learner
 
 
@@ -112,20 +114,24 @@ def read_trained(run_dir, checkpoint: str = "latest", flag: str = "") -> Trained
     """The run's config and its ``checkpoint`` ('latest' or 'best'), checked: each failure is one
     ``RunError`` (no folder, no config, no such checkpoint, a damaged one), prefixed by ``flag``,
     the option that named the folder, where there is one."""
-    at = f"{flag}: " if flag else ""
-    run = RunFolder(run_dir)
-    if not run.path.is_dir():
-        raise RunError(f"{at}'{run.path}' is not a folder")
-    cfg = make_config(run.read_config())
-    path = run.best if checkpoint == "best" else run.latest
-    if not path.is_file():
-        raise RunError(f"{at}'{run.path}' has no {checkpoint} checkpoint ({path.name})")
-    state = load_checkpoint(path)
     try:
-        env_steps = int(state["counters"]["env_steps"])
-    except (KeyError, TypeError, ValueError):
-        raise RunError(f"checkpoint '{path}' has no env-step counter: not a complete fle checkpoint") from None
-    return Trained(run, cfg, path, state, env_steps)
+        run = RunFolder(run_dir)
+        if not run.path.is_dir():
+            raise RunError(f"'{run.path}' is not a folder")
+        cfg = make_config(run.read_config())
+        path = run.best if checkpoint == "best" else run.latest
+        if not path.is_file():
+            raise RunError(f"'{run.path}' has no {checkpoint} checkpoint ({path.name})")
+        state = load_checkpoint(path)
+        try:
+            env_steps = int(state["counters"]["env_steps"])
+        except (KeyError, TypeError, ValueError):
+            raise RunError(f"checkpoint '{path}' has no env-step counter: not a complete fle checkpoint") from None
+    except RunError as exc:
+        if not flag:
+            raise
+        raise RunError(f"{flag}: {exc}") from None
+    return Trained(run, cfg, path, state, env_steps, flag)
 
 
 def make_buffer(cfg: Config, env) -> ReplayBuffer:

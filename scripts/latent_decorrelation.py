@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from fle.probe import PerturbationStats
+from fle.envs.spec import EnvError
 from fle.fields import ConfigError
 from fle.runs import RunError
 from fle.training import make_env, read_trained, seed_everything
@@ -110,7 +111,7 @@ def main(argv=None) -> int:
     torch.set_num_threads(1)
     try:
         rows = [decompose(r, args.episodes, args.seed) for r in args.runs]
-    except (RunError, ConfigError) as exc:
+    except (RunError, ConfigError, EnvError) as exc:
         print(f"latent_decorrelation: {exc}", file=sys.stderr)
         return 2
     cols = ["env_steps", "skip_cos", "skip_norm", "saturated"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]

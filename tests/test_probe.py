@@ -301,6 +301,9 @@ def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
     assert annealed == pytest.approx(probe_mod.probe(constant, "algo", 4, seed=3, trained=zero)["summary"]["action_std"][0],
                                      rel=1e-6)
     assert std(zero, steps=0) > 1.3 * annealed
+    # the probe's config, not the run's, sets the exploration: constant at ou_sigma 0.2, four times as wide
+    wide = dataclasses.replace(cfg, ou_sigma=0.2, ou_sigma_end=None)
+    assert probe_mod.probe(wide, "algo", 4, seed=3, trained=zero)["summary"]["action_std"][0] > 3 * annealed
     # the run's weights: an actor saturated at +1 leaves the noise only its negative half, min(n, 0),
     # whose std is sqrt(1/2 - 1/(2 pi)) = 0.58 of n's
     assert 0.45 < std(with_output(50.0)) / annealed < 0.7
@@ -324,7 +327,11 @@ def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_ru
     bare.mkdir()
     (bare / "config.yaml").write_text((trained_run / "config.yaml").read_text())
     assert main(["probe", "--run", str(bare)]) == 2
-    assert "has no latest checkpoint" in capsys.readouterr().err
+    assert "--run: " in (err := capsys.readouterr().err) and "has no latest checkpoint" in err
+    (bare / "checkpoints").mkdir()
+    (bare / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    assert main(["probe", "--run", str(bare)]) == 2
+    assert "--run: checkpoint" in (err := capsys.readouterr().err) and "is damaged" in err
 
 
 def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothing_when_equal(tmp_path):
@@ -367,6 +374,7 @@ def test_a_checkpoint_of_another_config_is_one_line_for_every_reader(trained_run
         assert main(argv) == 2
         err = capsys.readouterr().err
         assert "does not match this run's config" in err and err.count("\n") == 1 and "Traceback" not in err
+        assert ("--run: checkpoint" in err) == (argv[0] == "probe")  # the option that named the folder
     assert not (other / "eval.json").exists()
 
 

@@ -61,11 +61,12 @@ def arm_of(config: dict) -> str | None:
 
 
 def evaluate_final(run, seed: int, episodes: int) -> None:
-    """`fle eval` of the final checkpoint at one seed, kept beside the run under its mode's name."""
+    """`fle eval` of the final checkpoint at one seed, kept beside the run under its mode's name;
+    redone where the file kept is of an earlier checkpoint (a run extended by a later stage)."""
     modes = ["sample", "mean"] if run.config["algo"].startswith("fle") else [None]
     for mode in modes:
         name = f"eval_{mode or 'policy'}.json"
-        if (run.path / name).exists():
+        if evaluated_at(run.path / name) == run.env_steps:
             continue
         argv = ["eval", str(run.path), "--episodes", str(episodes), "--seed", str(seed)]
         if mode:
@@ -75,9 +76,18 @@ def evaluate_final(run, seed: int, episodes: int) -> None:
         shutil.move(run.path / "eval.json", run.path / name)
 
 
+def evaluated_at(path: Path) -> int | None:
+    """The env step of the checkpoint an evaluation file kept, None if there is none."""
+    try:
+        return int(json.loads(path.read_text())["env_steps"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+
+
 def eval_file(run, name: str) -> float:
+    """The kept evaluation's return; NaN where there is none of the run's final checkpoint."""
     path = run.path / name
-    return json.loads(path.read_text())["return_mean"] if path.exists() else math.nan
+    return json.loads(path.read_text())["return_mean"] if evaluated_at(path) == run.env_steps else math.nan
 
 
 def main() -> int:
@@ -93,6 +103,8 @@ def main() -> int:
                                                "(configs/coordinated_long.yaml: 100000); default: the last third")
     ap.add_argument("--spec", help="the spec the runs came from, named in the summary (default: "
                                    "configs/coordinated.yaml, or coordinated_turnplate.yaml for Turnplate)")
+    ap.add_argument("--steps", type=int, help="only the runs trained to this budget (a sweep in the middle of a "
+                                              "stage holds runs of two)")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -100,7 +112,8 @@ def main() -> int:
     arms: dict[str, list] = {a: [] for a in ARMS}
     for r in runs:
         label = arm_of(r.config)
-        if label is not None and r.complete and args.agents in (None, r.config["agents"]):
+        if label is not None and r.complete and args.agents in (None, r.config["agents"]) and \
+                args.steps in (None, r.config["steps"]):
             arms[label].append(r)
     if args.evaluate:
         for rs in arms.values():

@@ -384,3 +384,28 @@ def test_latent_decorrelation_refuses_a_run_without_the_skip_path(trained_run, c
     assert script("latent_decorrelation").main([str(trained_run)]) == 2
     err = capsys.readouterr().err
     assert "needs to be an FLE run with latent_skip > 0 (got maddpg" in err and err.count("\n") == 1
+
+
+def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path):
+    # scripts/coordinated_summary.py --evaluate on a staged sweep: a run's kept evaluation of its
+    # 200,000-step checkpoint must not stand for the 500,000-step one
+    from conftest import TINY
+    from test_report import script
+
+    from fle.analysis.runs import find_runs
+
+    summary = script("coordinated_summary")
+    out = tmp_path / "run"
+    assert main(["train", "--env", "turnplate", "--agents", "2", "--algo", "maddpg", "--steps", "40", "--out",
+                 str(out), "--no-progress", *TINY]) == 0
+
+    def read():
+        return find_runs([str(tmp_path)])[0][0]
+
+    summary.evaluate_final(read(), seed=1, episodes=1)
+    assert summary.evaluated_at(out / "eval_policy.json") == 40 and summary.eval_file(read(), "eval_policy.json") == \
+        json.loads((out / "eval_policy.json").read_text())["return_mean"]
+    assert main(["train", "--resume", str(out), "--steps", "80", "--no-progress"]) == 0
+    assert math.isnan(summary.eval_file(read(), "eval_policy.json"))  # kept, but of the earlier checkpoint
+    summary.evaluate_final(read(), seed=1, episodes=1)
+    assert summary.evaluated_at(out / "eval_policy.json") == 80

@@ -142,7 +142,10 @@ def main() -> int:
                "captures_last": mean_se([mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]),
                "action_std": mean_se([mean_between(r, "explore/action_std", 0, steps) for r in rs]),
                "corr": mean_se([mean_between(r, "explore/corr", 0, steps) for r in rs]),
-               "corr_last": mean_se([mean_between(r, "explore/corr", steps - last, steps) for r in rs])}
+               "corr_last": mean_se([mean_between(r, "explore/corr", steps - last, steps) for r in rs]),
+               # descriptive, not a planned metric: one evaluation of 10 episodes swings by tens
+               # between neighbouring evaluations, the mean over the window less so
+               "eval_last": mean_se([mean_between(r, "eval/return_mean", steps - last, steps) for r in rs])}
         fle_arm = rs[0].config["algo"].startswith("fle")
         row["eval_a"] = mean_se([eval_file(r, "eval_sample.json" if fle_arm else "eval_policy.json") for r in rs])
         row["eval_mean"] = mean_se([eval_file(r, "eval_mean.json") for r in rs]) if fle_arm else (math.nan, math.nan)
@@ -165,15 +168,17 @@ def main() -> int:
              f"{last:,} and its last {last:,} steps (`eval captures`: at the final evaluation); `std`, `corr`: what exploration added to the actions while training "
              "(explore/action_std, explore/corr), over the run and (corr) its last rows; `eval@seed`: `fle eval` of "
              f"the final checkpoint at seed {args.eval_seed}, the same episodes for every arm (FLE sampled; "
-             "`z_g = mu` beside it).", "",
+             f"`z_g = mu` beside it); `evals (last)`: the mean of the evaluations over the last {last:,} steps "
+             "(descriptive, outside the planned tests).", "",
              "| arm | seeds | first | final | p above first | eval captures | captures (run) | captures (first) | captures (last) "
-             "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu | evals (last) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
         lines.append(f"| {r['arm']} | {r['seeds']} | {fmt(*r['first'])} | {fmt(*r['final'])} | "
                      f"{fmt_p(r['above_first_p'])} | {fmt(*r['final_eval_captures'])} | {fmt(*r['captures_all'])} | "
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
-                     f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} |")
+                     f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
+                     f"{fmt(*r['eval_last'])} |")
     lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
               "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
               "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]

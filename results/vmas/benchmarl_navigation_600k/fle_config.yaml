@@ -1,0 +1,50 @@
+env: vmas:navigation
+agents: 3
+algo: maddpg
+recipe: text
+device: cpu
+steps: 600000
+n_envs: 10
+update_every: 600
+updates_per_round: 1000
+batch_size: 128
+learning_starts: 6000
+buffer_size: 1000000
+actor_hidden:
+- 256
+- 256
+critic_hidden:
+- 256
+- 256
+activation: tanh
+init: torch
+actor_lr: 5.0e-05
+critic_lr: 5.0e-05
+gamma: 0.99
+tau: 0.005
+grad_clip: 15.0
+grad_clip_scope: global
+reward_norm: false
+actor_q: all
+target_action: online
+time_limit: terminate
+ou_theta: 1.0
+ou_sigma: 0.8
+ou_sigma_end: 0.01
+ou_anneal_steps: 200000
+eval_every: 60000
+eval_episodes: 10
+eval_modes: primary
+log_every: 6000
+checkpoint_every: 600000
+torch_threads: 1
+env_settings:
+  max_steps: 100
+  collisions: true
+  agents_with_same_goal: 1
+  observe_all_goals: false
+  shared_rew: false
+  split_goals: false
+  lidar_range: 0.35
+  agent_radius: 0.1
+  device: cpu

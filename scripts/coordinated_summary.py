@@ -76,6 +76,43 @@ def evaluate_final(run, seed: int, episodes: int) -> None:
         shutil.move(run.path / "eval.json", run.path / name)
 
 
+AFTER_ARMS = ("MADDPG (independent OU)", "MADDPG, broadcast OU + out_init", "FLE (paper's text)", "FLE coordinated")
+AFTER_COLUMNS = ("return", "captures", "poison_hits", "action_std", "corr")
+
+
+def probe_final(run, episodes: int) -> dict:
+    """`fle probe --run` of the final checkpoint (its own exploration at the clock it reached;
+    probe seed 0), kept beside the run as ``probe_after.json`` and redone for a later checkpoint."""
+    path = run.path / "probe_after.json"
+    if evaluated_at(path) == run.env_steps:
+        return json.loads(path.read_text())
+    if fle_main(["probe", "--run", str(run.path), "--episodes", str(episodes), "--summary-only",
+                 "--json", str(path)]) != 0:
+        raise SystemExit(f"error: fle probe failed on {run.path}")
+    return json.loads(path.read_text())
+
+
+def after_training(arms: dict, episodes: int, steps: int, agents: int, out: Path) -> None:
+    """after_training.md / .json: per arm the seeds' probe means, then mean ± s.e. over seeds."""
+    lines = [f"# What each arm explores after {steps:,} steps: `fle probe --run`, Waterworld N = {agents}", "",
+             f"    python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}", "",
+             f"Each seed's final checkpoint under its own exploration ({episodes} episodes, seed 0 of the probe; "
+             f"kept in the run folder as `probe_after.json`), then mean ± s.e. over the seeds; measured on "
+             f"{cpu_model()}.", "",
+             f"| arm (seeds, {episodes} episodes each) | " + " | ".join(AFTER_COLUMNS) + " |",
+             "| --- |" + " --- |" * len(AFTER_COLUMNS)]
+    kept = {}
+    for label in AFTER_ARMS:
+        if not arms.get(label):
+            continue
+        probes = [probe_final(r, episodes) for r in arms[label]]
+        kept[label] = probes
+        cells = [fmt(*mean_se([p["summary"][c][0] for p in probes]), digits=3) for c in AFTER_COLUMNS]
+        lines.append(f"| {label} ({len(probes)}) | " + " | ".join(cells) + " |")
+    (out / "after_training.md").write_text("\n".join(lines) + "\n")
+    (out / "after_training.json").write_text(json.dumps(kept, indent=1) + "\n")
+
+
 def evaluated_at(path: Path) -> int | None:
     """The env step of the checkpoint an evaluation file kept, None if there is none."""
     try:
@@ -105,6 +142,8 @@ def main() -> int:
                                    "configs/coordinated.yaml, or coordinated_turnplate.yaml for Turnplate)")
     ap.add_argument("--steps", type=int, help="only the runs trained to this budget (a sweep in the middle of a "
                                               "stage holds runs of two)")
+    ap.add_argument("--probe-after", type=int, metavar="EPISODES", help="also `fle probe --run` the final "
+                    "checkpoints of four arms, EPISODES episodes each, into after_training.md")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -213,6 +252,8 @@ def main() -> int:
     fig.suptitle(f"{env}, N = {agents}: mean ± s.e. over seeds", fontsize=10)
     fig.tight_layout()
     fig.savefig(out / f"curves_{env}_n{agents}.png", dpi=110)
+    if args.probe_after:
+        after_training(arms, args.probe_after, steps, agents, out)
     print((out / "comparisons.md").read_text())
     return 0
 

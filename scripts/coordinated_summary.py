@@ -113,6 +113,25 @@ def after_training(arms: dict, episodes: int, steps: int, agents: int, out: Path
     (out / "after_training.json").write_text(json.dumps(kept, indent=1) + "\n")
 
 
+WINDOW_COLUMNS = (("eval/return_mean", "evaluations"), ("train/{stat}", "{stat} / training episode"),
+                  ("explore/action_std", "std"), ("explore/corr", "corr"))
+
+
+def by_window(arms: dict, steps: int, window: int, stat: str) -> list[str]:
+    """Descriptive: per arm and per window of ``window`` env steps, the mean over the window's
+    rows of each column, then mean ± s.e. over seeds (how the arms change along the run)."""
+    cols = [(c.format(stat=stat), name.format(stat=stat)) for c, name in WINDOW_COLUMNS]
+    lines = [f"## Along the run, per {window:,} steps (descriptive)", "",
+             "| arm | steps | " + " | ".join(name for _, name in cols) + " |", "| --- | --- |" + " --- |" * len(cols)]
+    for label, rs in arms.items():
+        for lo in range(0, steps, window):
+            # rows after lo up to lo + window: the first window also holds step 0's row where one was logged
+            cells = [fmt(*mean_se([mean_between(r, c, lo + (lo > 0), lo + window) for r in rs]),
+                         digits=1 if c == "eval/return_mean" else 3) for c, _ in cols]
+            lines.append(f"| {label} | {lo:,}-{lo + window:,} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def evaluated_at(path: Path) -> int | None:
     """The env step of the checkpoint an evaluation file kept, None if there is none."""
     try:
@@ -232,6 +251,8 @@ def main() -> int:
         lines += ["", "## The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)", "",
                   "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(second)]
+    if args.window:
+        lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,

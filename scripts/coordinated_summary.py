@@ -66,7 +66,7 @@ def evaluate_final(run, seed: int, episodes: int) -> None:
     modes = ["sample", "mean"] if run.config["algo"].startswith("fle") else [None]
     for mode in modes:
         name = f"eval_{mode or 'policy'}.json"
-        if evaluated_at(run.path / name) == run.env_steps:
+        if kept(run, name) is not None:
             continue
         argv = ["eval", str(run.path), "--episodes", str(episodes), "--seed", str(seed)]
         if mode:
@@ -83,9 +83,10 @@ AFTER_COLUMNS = ("return", "captures", "poison_hits", "action_std", "corr")
 def probe_final(run, episodes: int) -> dict:
     """`fle probe --run` of the final checkpoint (its own exploration at the clock it reached;
     probe seed 0), kept beside the run as ``probe_after.json`` and redone for a later checkpoint."""
+    found = kept(run, "probe_after.json")
+    if found is not None:
+        return found
     path = run.path / "probe_after.json"
-    if evaluated_at(path) == run.env_steps:
-        return json.loads(path.read_text())
     if fle_main(["probe", "--run", str(run.path), "--episodes", str(episodes), "--summary-only",
                  "--json", str(path)]) != 0:
         raise SystemExit(f"error: fle probe failed on {run.path}")
@@ -132,18 +133,20 @@ def by_window(arms: dict, steps: int, window: int, stat: str) -> list[str]:
     return lines
 
 
-def evaluated_at(path: Path) -> int | None:
-    """The env step of the checkpoint an evaluation file kept, None if there is none."""
+def kept(run, name: str) -> dict | None:
+    """What the run folder keeps under ``name`` (an evaluation or a probe), if it was made of the
+    run's final checkpoint; None where there is none, or one of an earlier checkpoint."""
     try:
-        return int(json.loads(path.read_text())["env_steps"])
+        data = json.loads((run.path / name).read_text())
+        return data if int(data["env_steps"]) == run.env_steps else None
     except (OSError, ValueError, KeyError, TypeError):
         return None
 
 
 def eval_file(run, name: str) -> float:
     """The kept evaluation's return; NaN where there is none of the run's final checkpoint."""
-    path = run.path / name
-    return json.loads(path.read_text())["return_mean"] if evaluated_at(path) == run.env_steps else math.nan
+    found = kept(run, name)
+    return math.nan if found is None else found["return_mean"]
 
 
 def main() -> int:

@@ -404,10 +404,10 @@ def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path)
 
     summary.evaluate_final(read(), seed=1, episodes=1)
     assert summary.probe_final(read(), episodes=2)["env_steps"] == 40
-    assert summary.evaluated_at(out / "eval_policy.json") == 40 and summary.eval_file(read(), "eval_policy.json") == \
-        json.loads((out / "eval_policy.json").read_text())["return_mean"]
+    evaluation = json.loads((out / "eval_policy.json").read_text())
+    assert evaluation["env_steps"] == 40 and summary.eval_file(read(), "eval_policy.json") == evaluation["return_mean"]
     assert main(["train", "--resume", str(out), "--steps", "80", "--no-progress"]) == 0
     assert math.isnan(summary.eval_file(read(), "eval_policy.json"))  # kept, but of the earlier checkpoint
     summary.evaluate_final(read(), seed=1, episodes=1)
-    assert summary.evaluated_at(out / "eval_policy.json") == 80
+    assert json.loads((out / "eval_policy.json").read_text())["env_steps"] == 80
     assert summary.probe_final(read(), episodes=2)["env_steps"] == 80  # the probe of the earlier one redone

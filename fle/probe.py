@@ -25,7 +25,6 @@ what a design explores *after* training, beside what it explored at step 0."""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -108,7 +107,7 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained |
         if scheme == "algo":
             # built after the seeding, trained or not, so that the draws follow in one order
             learner = (make_learner(cfg, env, resolve_device(cfg.device)) if trained is None
-                       else dataclasses.replace(trained, cfg=cfg).learner(env))
+                       else trained.replace(cfg=cfg).learner(env))
             learner.start_exploring(episodes, rng)
             if trained is not None and hasattr(learner.noise, "steps"):
                 learner.noise.steps = int(trained.state.get("noise", {}).get("steps", 0))  # the annealing's clock

@@ -78,23 +78,52 @@ def make_learner(cfg: Config, env, device: torch.device):
     return ALGOS[cfg.algo].cls(cfg, env.n_agents, env.obs_dim, env.act_dim, device)
 
 
-@dataclass
 class Trained:
     """A run read back for use after training (``fle eval``, ``fle probe --run``, ``fle inspect``,
-    ``fle render``, scripts): its folder, config, and one checkpoint's path and state."""
+    ``fle render``, scripts): its folder, config and one checkpoint's path. The checkpoint itself is
+    read when first needed (``state``, ``env_steps``, ``learner``), so that a caller's cheap checks
+    of its own options against the config fail before a large file is loaded."""
 
-    run: RunFolder
-    cfg: Config
-    path: Path
-    state: dict
-    env_steps: int
-    flag: str = ""  # the option that named the folder, which prefixes the errors
+    def __init__(self, run: RunFolder, cfg: Config, path: Path, flag: str = ""):
+        self.run, self.cfg, self.path = run, cfg, path
+        self.flag = flag  # the option that named the folder, which prefixes the errors
+        self._state: dict | None = None
+
+    def _error(self, message: str) -> RunError:
+        return RunError(f"{self.flag}: {message}" if self.flag else message)
+
+    @property
+    def state(self) -> dict:
+        if self._state is None:
+            try:
+                state = load_checkpoint(self.path)
+            except RunError as exc:
+                raise self._error(str(exc)) from None
+            try:
+                int(state["counters"]["env_steps"])
+            except (KeyError, TypeError, ValueError):
+                raise self._error(f"checkpoint '{self.path}' has no env-step counter: not a complete fle "
+                                  "checkpoint") from None
+            self._state = state
+        return self._state
+
+    def replace(self, cfg: Config | None = None, state: dict | None = None) -> Trained:
+        """The same run read for ``cfg`` (one that differs in its exploration only) or with
+        ``state`` for its checkpoint's (a caller that edits the weights)."""
+        other = Trained(self.run, self.cfg if cfg is None else cfg, self.path, self.flag)
+        other._state = self._state if state is None else state
+        return other
+
+    @property
+    def env_steps(self) -> int:
+        return int(self.state["counters"]["env_steps"])
 
     def learner(self, env=None, device: torch.device | None = None) -> torch.nn.Module:
         """A learner for the run's config holding the checkpoint's weights, optimisers and
         normalisers, built for ``env`` (default: one copy of the run's env; the learner reads only
         its dimensions) on ``device`` (default: the run's). Built anew at each call, so that a
         caller that seeds first draws its learner's initial weights in its own order."""
+        state = self.state
         own = env is None
         env = make_env(self.cfg, 1, self.cfg.seed) if own else env
         try:
@@ -103,17 +132,17 @@ class Trained:
             if own:
                 env.close()
         try:
-            learner.load_full_state(self.state["learner"])
+            learner.load_full_state(state["learner"])
         except (KeyError, RuntimeError, ValueError, TypeError) as exc:
-            at = f"{self.flag}: " if self.flag else ""
-            raise RunError(f"{at}checkpoint '{self.path}' does not match this run's config ({type(exc).__name__})") from None
+            raise self._error(f"checkpoint '{self.path}' does not match this run's config "
+                              f"({type(exc).__name__})") from None
         return learner
 
 
 def read_trained(run_dir, checkpoint: str = "latest", flag: str = "") -> Trained:
-    """The run's config and its ``checkpoint`` ('latest' or 'best'), checked: each failure is one
-    ``RunError`` (no folder, no config, no such checkpoint, a damaged one), prefixed by ``flag``,
-    the option that named the folder, where there is one."""
+    """The run's config and the path of its ``checkpoint`` ('latest' or 'best'), checked: each
+    failure is one ``RunError`` (no folder, no config, no such checkpoint; a damaged one when it is
+    first read), prefixed by ``flag``, the option that named the folder, where there is one."""
     try:
         run = RunFolder(run_dir)
         if not run.path.is_dir():
@@ -122,16 +151,11 @@ def read_trained(run_dir, checkpoint: str = "latest", flag: str = "") -> Trained
         path = run.best if checkpoint == "best" else run.latest
         if not path.is_file():
             raise RunError(f"'{run.path}' has no {checkpoint} checkpoint ({path.name})")
-        state = load_checkpoint(path)
-        try:
-            env_steps = int(state["counters"]["env_steps"])
-        except (KeyError, TypeError, ValueError):
-            raise RunError(f"checkpoint '{path}' has no env-step counter: not a complete fle checkpoint") from None
     except RunError as exc:
         if not flag:
             raise
         raise RunError(f"{flag}: {exc}") from None
-    return Trained(run, cfg, path, state, env_steps, flag)
+    return Trained(run, cfg, path, flag)
 
 
 def make_buffer(cfg: Config, env) -> ReplayBuffer:

@@ -12,6 +12,7 @@ import fle.probe as probe_mod
 from fle.algos.exploration import ExploreStats, OUNoise
 from fle.cli import main
 from fle.config import build_config
+from fle.runs import RunError
 from fle.envs.base import StepResult, VecEnv
 from fle.training import make_config
 
@@ -286,11 +287,11 @@ def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
         with torch.no_grad():
             learner.actor.weights[-1].zero_()
             learner.actor.biases[-1].fill_(bias)
-        return dataclasses.replace(run, state={**state, "learner": learner.full_state()})
+        return run.replace(state={**state, "learner": learner.full_state()})
 
     def std(r, steps=None):
         if steps is not None:
-            r = dataclasses.replace(r, state={**r.state, "noise": {**r.state["noise"], "steps": steps}})
+            r = r.replace(state={**r.state, "noise": {**r.state["noise"], "steps": steps}})
         return probe_mod.probe(cfg, "algo", 4, seed=3, trained=r)["summary"]["action_std"][0]
 
     zero = with_output(0.0)
@@ -411,3 +412,21 @@ def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path)
     summary.evaluate_final(read(), seed=1, episodes=1)
     assert json.loads((out / "eval_policy.json").read_text())["env_steps"] == 80
     assert summary.probe_final(read(), episodes=2)["env_steps"] == 80  # the probe of the earlier one redone
+
+
+def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(trained_run, tmp_path, capsys):
+    # read_trained checks the config and the checkpoint's presence; the checkpoint is read when first
+    # needed, so that the readers' own checks of their options come first (here the file is garbage:
+    # reading it first would report the damage instead)
+    from test_report import script
+
+    other = tmp_path / "other"
+    shutil.copytree(trained_run, other)
+    (other / "checkpoints" / "latest.pt").write_bytes(b"not a checkpoint")
+    assert main(["eval", str(other), "--latent", "mean", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--latent" in err and "damaged" not in err and err.count("\n") == 1
+    with pytest.raises(RunError, match="needs to be an FLE run"):
+        script("latent_decorrelation").decompose(str(other), episodes=1, seed=0)
+    assert main(["eval", str(other), "--episodes", "1"]) == 2  # and the damage, once it is read
+    assert "is damaged" in capsys.readouterr().err

@@ -178,16 +178,19 @@ def cmd_run(args) -> int:
     config = matched_config(args.task, agents, args.frames, args.eval_interval, task_config, args.threads)
     study = {"task": args.task, "agents": agents, "frames": args.frames, "eval_interval": args.eval_interval,
              "task_overrides": overrides}
+    seeds = list(args.seeds)
     if (out / "plan.json").exists():  # a resumed study: its seeds must not be mixed with another's
         old = json.loads((out / "plan.json").read_text())
         old.setdefault("task_overrides", {})
         differ = [k for k in study if old.get(k) != study[k]]
         if differ:
             raise ConfigError(f"--out: '{out}' holds a study with other {', '.join(differ)}; use another --out")
+        # the study's seeds are every invocation's: `--seeds 1 2` after `--seeds 0` keeps seed 0 in the report
+        seeds = sorted(set(old.get("seeds", [])) | set(seeds))
     out.mkdir(parents=True, exist_ok=True)
     (out / "fle_config.yaml").write_text(yaml.safe_dump(config, sort_keys=False))
     (out / "plan.json").write_text(json.dumps({"task": args.task, "agents": agents, "frames": args.frames,
-                                               "eval_interval": args.eval_interval, "seeds": args.seeds,
+                                               "eval_interval": args.eval_interval, "seeds": seeds,
                                                "benchmarl_task_config": task_config,
                                                "task_overrides": overrides,
                                                "not_matched": NOT_MATCHED}, indent=1))

@@ -277,3 +277,17 @@ def test_learning_side_by_side_refuses_to_mix_two_studies_in_one_folder(tmp_path
     assert refenv.run(learn.main, argv) == 2
     err = capsys.readouterr().err
     assert "holds a study with other task_overrides" in err and err.count("\n") == 1
+
+
+def test_learning_side_by_side_keeps_the_seeds_of_every_invocation(tmp_path, monkeypatch):
+    # a study run in parts (`--seeds 0`, then `--seeds 1 2` on the other side): the report reads
+    # plan.json's seeds, so a later invocation must not drop an earlier one's
+    refenv, learn = benchmark("refenv", monkeypatch), benchmark("learn_benchmarl", monkeypatch)
+    monkeypatch.setattr(learn, "benchmarl_task_config", lambda task: {"max_steps": 100, "n_agents": 4})
+    monkeypatch.setattr(learn, "check_action_range", lambda *a: None)
+    monkeypatch.setattr(learn, "_run_benchmarl", lambda *a, **k: None)
+    base = ["run", "--task", "balance", "--frames", "12000", "--eval-interval", "6000", "--side", "benchmarl",
+            "--out", str(tmp_path)]
+    assert refenv.run(learn.main, [*base, "--seeds", "0"]) == 0
+    assert refenv.run(learn.main, [*base, "--seeds", "2", "1"]) == 0
+    assert json.loads((tmp_path / "plan.json").read_text())["seeds"] == [0, 1, 2]

@@ -13,8 +13,11 @@ the spread and the cross-agent correlation of:
 - ``skip_linear``: W_i (z_g - mu), before the tanh (no saturation);
 - ``tied``: d with every W_i replaced by their mean (one map for the team);
 
-plus the skip maps' mean pairwise cosine similarity and norm, and the share of pre-activations
-beyond |2| (tanh' < 0.07: saturated). Reads a run folder; writes nothing unless ``--json``.
+plus the skip maps' mean pairwise cosine similarity and norm, the share of pre-activations
+beyond |2| (tanh' < 0.07: saturated), and how the two paths combine: ``paths_corr``, the
+correlation of one agent's ``skip`` and ``decoder`` perturbations (negative: the networks undo
+the linear push), and ``common_corr``, the same for the team's mean perturbation (what the
+agents share of each path). Reads a run folder; writes nothing unless ``--json``.
 
     python scripts/latent_decorrelation.py RUN_DIR [RUN_DIR ...] [--episodes 8] [--seed 0] [--json OUT]
 """
@@ -23,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
@@ -55,6 +59,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     tied_w = w.mean(0, keepdim=True).expand_as(w)
     n, a = env.n_agents, env.act_dim
     stats = {v: PerturbationStats(episodes, n, a) for v in VARIANTS}
+    paths = PerturbationStats(episodes, 2 * n, a)  # the skip and decoder parts as 2N "agents"
     saturated, counted = 0.0, 0
     finished = np.zeros(episodes, bool)
     obs = env.reset(seed=seed)
@@ -87,6 +92,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             live = ~finished
             for k, d in parts.items():
                 stats[k].add(d.numpy(), live)
+            paths.add(torch.cat([parts["skip"], parts["decoder"]], 1).numpy(), live)
             saturated += float((pre_full.abs() > 2).float().mean((1, 2)).numpy()[live].sum())
             counted += int(live.sum())
             res = env.step(np.ascontiguousarray(np.clip(act.numpy(), -1, 1), np.float32))
@@ -95,10 +101,30 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     env.close()
     out = {"run": run_dir, "env_steps": trained.env_steps, "agents": n,
            "skip_cos": float(cos[iu[0], iu[1]].mean().detach()), "skip_norm": float(w.norm(dim=1).mean().detach()),
-           "saturated": saturated / max(counted, 1)}
+           "saturated": saturated / max(counted, 1), **path_correlations(paths, n)}
     for k, s in stats.items():
         out[f"{k}_std"], out[f"{k}_corr"] = float(np.nanmean(s.action_std())), float(np.nanmean(s.corr()))
     return out
+
+
+def path_correlations(paths: PerturbationStats, n: int) -> dict:
+    """From running sums over the skip (agents 0..N-1) and decoder (N..2N-1) parts: the mean over
+    copies and action components of corr(skip_i, decoder_i), averaged over agents, and of
+    corr(mean_i skip_i, mean_j decoder_j)."""
+    count = np.maximum(paths.count, 1)
+    m = paths.s1 / count[:, None, None]
+    cov = paths.cross / count[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]  # [E, 2N, 2N, A]
+    s, d = slice(0, n), slice(n, 2 * n)
+
+    def corr(c_sd, v_s, v_d):
+        denom = np.sqrt(np.maximum(v_s * v_d, 0.0))
+        ok = denom > 1e-12
+        return float(np.where(ok, c_sd / np.where(ok, denom, 1.0), np.nan)[ok].mean()) if ok.any() else math.nan
+
+    idx = np.arange(n)
+    own = corr(cov[:, idx, n + idx], cov[:, idx, idx], cov[:, n + idx, n + idx])
+    common = corr(cov[:, s, d].mean((1, 2)), cov[:, s, s].mean((1, 2)), cov[:, d, d].mean((1, 2)))
+    return {"paths_corr": own, "common_corr": common}
 
 
 def main(argv=None) -> int:
@@ -114,7 +140,7 @@ def main(argv=None) -> int:
     except (RunError, ConfigError, EnvError) as exc:
         print(f"latent_decorrelation: {exc}", file=sys.stderr)
         return 2
-    cols = ["env_steps", "skip_cos", "skip_norm", "saturated"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
+    cols = ["env_steps", "skip_cos", "skip_norm", "saturated", "paths_corr", "common_corr"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
     print("| run | " + " | ".join(cols) + " |")
     print("| --- |" + " --- |" * len(cols))
     for r in rows:

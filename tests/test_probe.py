@@ -364,6 +364,30 @@ def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothi
     assert tied["skip_linear_corr"] == pytest.approx(1.0, abs=1e-6)  # one map, one z_g: one push
 
 
+def test_latent_decorrelation_tells_paths_that_cancel_from_paths_that_add():
+    # paths_corr / common_corr: corr(skip_i, decoder_i) and corr of the team means, from the sums
+    from test_report import script
+    from fle.probe import PerturbationStats
+
+    split = script("latent_decorrelation")
+    rng = np.random.default_rng(0)
+    n, a, steps = 4, 2, 4000
+    shared = rng.standard_normal((steps, 3, 1, a))
+    skip = shared + 0.5 * rng.standard_normal((steps, 3, n, a))  # a common push plus each agent's own
+    other = rng.standard_normal((steps, 3, n, a))
+    for decoder, own, common in ((-skip, -1.0, -1.0), (skip, 1.0, 1.0), (other, 0.0, 0.0),
+                                 (-shared + 0 * skip, None, -1.0)):  # undoes the common part only
+        paths = PerturbationStats(3, 2 * n, a)
+        for t in range(steps):
+            paths.add(np.concatenate([skip[t], np.broadcast_to(decoder[t], skip[t].shape)], 1), np.ones(3, bool))
+        got = split.path_correlations(paths, n)
+        assert got["common_corr"] == pytest.approx(common, abs=0.05)
+        if own is not None:
+            assert got["paths_corr"] == pytest.approx(own, abs=0.05)
+        else:  # each agent's own part survives: a weaker, still negative, per-agent correlation
+            assert -0.95 < got["paths_corr"] < -0.5
+
+
 def test_a_checkpoint_of_another_config_is_one_line_for_every_reader(trained_run, tmp_path, capsys):
     # fle.training.read_trained serves fle eval, fle probe --run and the scripts alike
     other = tmp_path / "other"

@@ -107,6 +107,10 @@ class Config:
                                min=0.0, min_exclusive=True)
     mi_coef: float = F(0.0, "FLE: weight of the latent-usage term, a variational lower bound on I(z_g; a_1..a_N | "
                        "s) with a regressor q_psi(z_g | s, a) (InfoGAN's continuous code); 0 disables.", min=0.0)
+    mi_reads: str = F("joint", "FLE with mi_coef > 0: what the latent-usage regressor reads of the actions, the "
+                      "joint action a_1..a_N (joint) or the team's mean action (team_mean: only what the "
+                      "agents do in common counts as reading z_g; docs/exploration.md).",
+                      choices=("joint", "team_mean"))
     latent_corr: float = F(0.0, "FLE when collecting: eps of z_g as an AR(1) process per env copy, eps_t = rho "
                            "eps_{t-1} + sqrt(1 - rho^2) xi_t (still N(0, I) at every step), restarted at episode "
                            "starts; 0 draws it afresh at every step (Algorithm 1).", min=0.0, max=1.0)
@@ -191,7 +195,7 @@ RECIPES: dict[str, dict[str, Any]] = {
 # What one family of learners reads and the other never does (fle.algos' `unread`): FLE's latent
 # and commander, and the OU noise of the DDPG family (FLE explores through z_g alone).
 LATENT_FIELDS = frozenset({"commander_hidden", "commander_lr", "latent_dim", "local_latent_dim",
-                           "local_latent_hidden", "beta", "mi_coef", "latent_corr", "latent_hold",
+                           "local_latent_hidden", "beta", "mi_coef", "mi_reads", "latent_corr", "latent_hold",
                            "share_local_latent", "latent_skip", "eval_latent"})
 NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr", "ou_sigma_end", "ou_anneal_steps"})
 
@@ -292,6 +296,9 @@ def validate(cfg: Config) -> Config:
     if cfg.latent_corr > 0 and cfg.latent_hold != 1:
         raise ConfigError(f"latent_corr: {cfg.latent_corr} and latent_hold: {cfg.latent_hold} both set; choose "
                           "a correlated latent (latent_corr) or a held one (latent_hold), not both")
+    if cfg.mi_reads != "joint" and cfg.mi_coef == 0:
+        raise ConfigError(f"mi_reads: {cfg.mi_reads!r} chooses what the latent-usage term reads, and mi_coef is 0 "
+                          "(the term is off): set mi_coef > 0 or leave mi_reads out")
     if cfg.latent_corr >= 1.0:
         raise ConfigError("latent_corr: got 1.0, must be < 1 (a latent that never changes is latent_hold: 0)")
     if cfg.agent_updates == "sequential" and cfg.algo == "ps_ddpg":

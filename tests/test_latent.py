@@ -435,6 +435,39 @@ def test_latent_usage_term_reaches_decoders_and_regressor_never_critics_nor_comm
     assert all(g is None for g in grads_of(learner.critic))
 
 
+@pytest.mark.parametrize("reads", ["joint", "team_mean"])
+def test_latent_usage_term_reads_the_joint_or_the_team_mean_action(reads, monkeypatch):
+    # mi_reads team_mean: the regressor sees the team's mean action, so every agent's action gets the
+    # same gradient from the term (a reading that cancels in the mean earns nothing); joint: its own
+    learner = make("fle", mi_coef=1.0, mi_reads=reads)
+    b = batch()
+    z_g = learner.policy(b.obs, update=True).z_g.detach()
+    decoder, kept = learner.actor.decoder, {}
+
+    def forward(obs, z):  # the decoder's output, kept for its gradient
+        kept["a"] = a = type(decoder).forward(decoder, obs, z)
+        a.retain_grad()
+        return a
+
+    monkeypatch.setattr(decoder, "forward", forward)
+    loss = learner.latent_usage(b.obs, z_g, None).loss
+    loss.backward()
+    a, g = kept["a"], kept["a"].grad  # [B, N, act_dim]
+    read = a.mean(1) if reads == "team_mean" else a.reshape(B, -1)
+    want = latent_usage_loss(learner.latent_regressor(b.obs.reshape(B, -1), read.detach()), z_g[:, 0], 1.0)
+    assert loss.item() == pytest.approx(want.loss.item(), rel=1e-6)
+    same = torch.allclose(g, g[:, :1].expand_as(g), atol=1e-9)
+    assert same == (reads == "team_mean") and g.abs().sum() > 0
+
+
+def test_mi_reads_needs_the_latent_usage_term():
+    from fle.training import make_config
+
+    with pytest.raises(ConfigError, match="mi_reads: 'team_mean' chooses what the latent-usage term reads"):
+        make_config({"algo": "fle", "recipe": "text"}, {"mi_reads": "team_mean"})
+    assert make_config({"algo": "fle"}, {"mi_reads": "team_mean"}).mi_reads == "team_mean"  # fle's mi_coef 1
+
+
 @pytest.mark.parametrize("agent_updates", ["joint", "sequential"])
 def test_update_descends_the_latent_usage_term_for_the_regressor(agent_updates):
     """The regressor q_psi is trained to recover z_g (its gradient at the optimiser step is that of

@@ -96,7 +96,8 @@ class LatentRegressor(nn.Module):
         self.net = make_mlp(cfg, 1, in_dim, cfg.commander_hidden, out_dim)
 
     def forward(self, s: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        """``s`` ``[B, N * obs_dim]``, ``a`` ``[B, N * act_dim]`` -> ``[B, out_dim]``."""
+        """``s`` ``[B, N * obs_dim]``, ``a`` ``[B, N * act_dim]`` (``[B, act_dim]``, the team's mean,
+        with ``mi_reads: team_mean``) -> ``[B, out_dim]``."""
         return self.net(torch.cat([s, a], -1).unsqueeze(1)).squeeze(1)
 
 
@@ -121,7 +122,8 @@ class FLE(MADDPG):
         super().__init__(cfg, n_agents, obs_dim, act_dim, device)
         if cfg.mi_coef > 0:  # trained jointly with the decoders, at the commander's rate
             z_out = cfg.latent_dim * (1 if self.shared_latent else n_agents)
-            self.latent_regressor = LatentRegressor(cfg, n_agents * (obs_dim + act_dim), z_out).to(device)
+            a_in = act_dim if cfg.mi_reads == "team_mean" else n_agents * act_dim
+            self.latent_regressor = LatentRegressor(cfg, n_agents * obs_dim + a_in, z_out).to(device)
             self.add_aux_module(self.latent_regressor, self.commander_lr)
 
     def build_actor(self, groups: int) -> nn.Module:
@@ -262,8 +264,11 @@ class FLE(MADDPG):
             a = current + self.eye[agent].view(1, -1, 1) * (own.unsqueeze(1) - current)
         b = obs.shape[0]
         target = z_g[:, 0] if self.shared_latent else z_g.reshape(b, -1)
-        return latent_usage_loss(self.latent_regressor(obs.reshape(b, -1), a.reshape(b, -1)), target,
-                                 self.cfg.mi_coef)
+        # team_mean: agent-specific readings of z_g that cancel in the team's mean action do not count,
+        # so the term rewards the decoders for a common reading (docs/exploration.md, "Why the shared
+        # push fades": the decoders otherwise learn to undo the shared push)
+        read = a.mean(1) if self.cfg.mi_reads == "team_mean" else a.reshape(b, -1)
+        return latent_usage_loss(self.latent_regressor(obs.reshape(b, -1), read), target, self.cfg.mi_coef)
 
 
 class FLEIndependent(FLE):

@@ -38,10 +38,14 @@ ARMS = {
     "PS-DDPG": {"algo": "ps_ddpg"},
     "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0},
     "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0},
-    "FLE coordinated": {"algo": "fle", **COORDINATED},
+    "FLE coordinated": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint"},
     # configs/coordinated_long.yaml's added arm: no latent-usage term, the first author's pre-tanh penalty
     "FLE coordinated-2": {"algo": "fle", **COORDINATED, "mi_coef": 0.0, "preact_l2": 0.001},
+    # configs/coordinated_team.yaml's: the usage term read on the team's mean action, and the penalty
+    "FLE coordinated-3": {"algo": "fle", **COORDINATED, "mi_reads": "team_mean", "preact_l2": 0.001},
 }
+# what a config written before a setting existed holds for it
+UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
 # the planned comparisons, one Holm family: (name, arm a, arm b)
 PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
            ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
@@ -50,11 +54,17 @@ PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
 # configs/coordinated_long.yaml's second family, Holm over its own two
 SECOND = [("C5", "FLE coordinated-2", "MADDPG, broadcast OU + out_init"),
           ("C6", "FLE coordinated-2", "FLE coordinated")]
+# configs/coordinated_team.yaml's family, Holm over its own two
+THIRD = [("D1", "FLE coordinated-3", "FLE coordinated"),
+         ("D2", "FLE coordinated-3", "MADDPG, broadcast OU + out_init")]
+FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD}
+# the families each spec planned (a spec not named here: the first)
+SPEC_FAMILIES = {"coordinated_long.yaml": ["tests", "second_family"], "coordinated_team.yaml": ["team_family"]}
 
 
 def arm_of(config: dict) -> str | None:
     for label, want in ARMS.items():
-        if all(config.get(k, 0.0 if k in ("ou_corr", "latent_skip", "mi_coef", "preact_l2") else None) == v
+        if all(config.get(k, UNSET.get(k)) == v
                for k, v in want.items()):
             return label
     return None
@@ -212,13 +222,12 @@ def main() -> int:
         row["eval_mean"] = mean_se([eval_file(r, "eval_mean.json") for r in rs]) if fle_arm else (math.nan, math.nan)
         rows.append(row)
 
-    tests = []
-    for name, a, b in PLANNED:
-        if a in finals and b in finals:
-            tests.append((name, a, b, compare(finals[a], finals[b])))
-    adjust([c for *_, c in tests])
-    second = [(name, a, b, compare(finals[a], finals[b])) for name, a, b in SECOND if a in finals and b in finals]
-    adjust([c for *_, c in second])
+    # each spec's families of planned comparisons, each Holm-corrected over its own members
+    families = {name: [(n, a, b, compare(finals[a], finals[b])) for n, a, b in FAMILIES[name]
+                       if a in finals and b in finals] for name in SPEC_FAMILIES.get(Path(spec).name, ["tests"])}
+    for family in families.values():
+        adjust([c for *_, c in family])
+    tests, second, third = (families.get(k, []) for k in ("tests", "second_family", "team_family"))
 
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
              f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
@@ -240,9 +249,10 @@ def main() -> int:
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
                      f"{fmt(*r['eval_last'])} |")
-    lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
-              "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-              "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    if tests:
+        lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
+                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     def test_rows(family):
         for name, a, b, c in family:
             diff = np.mean(finals[a]) - np.mean(finals[b])
@@ -254,13 +264,17 @@ def main() -> int:
         lines += ["", "## The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)", "",
                   "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
                   "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(second)]
+    if third:
+        lines += ["", "## The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of two)", "",
+                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
+                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(third)]
     if args.window:
         lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,
-        "finals": finals, "tests": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in tests],
-        "second_family": [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in second]},
+        "finals": finals, **{key: [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in family]
+                             for key, family in families.items()}},
         indent=1, default=float) + "\n")
 
     plt = pyplot()

@@ -1,21 +1,26 @@
 # Issue 28, a design from a diagnosis: the latent-usage term read on the team's mean action.
 # Written 2026-12-24, before any run of its new arm.
 #
-# Why. scripts/latent_decorrelation.py's new columns (docs/exploration.md, "Why the shared push
-# fades") measure how the decoder networks' perturbation combines with the shared linear path's:
+# Why. scripts/latent_decorrelation.py's new columns (results/coordinated/decorrelation/paths.md)
+# measure how the decoder networks' perturbation combines with the shared linear path's.
 # `common_corr`, the correlation of the two paths' team-mean perturbations, goes from +0.16 at
-# 5,000 steps to -0.64 at 20,000 (coordinated FLE, Waterworld N = 10, one seed) and is -0.65 to
-# -0.91 in every seed of the coordinated FLE and of coordinated-2 at 500,000 steps (N = 5): the
-# decoders learn to undo the push the team shares, while each path alone stays correlated across
-# agents. The latent-usage term (mi_coef) does not stop it, since it rewards any reading of z_g
-# the regressor can recover from the joint action, agent-specific ones included. With the term
-# read on the team's mean action (mi_reads: team_mean), only a reading the agents share counts.
+# 5,000 steps to -0.64 at 20,000 (coordinated FLE, Waterworld N = 10, one seed), and is -0.65 to
+# -0.91 in every seed of the coordinated FLE and of coordinated-2 at 500,000 steps (N = 5), where
+# the decoder path's team-mean part is of a size with the skip path's (std 0.05-0.14 against
+# 0.09-0.15) and the team's mean perturbation with both is smaller than with either (0.035-0.09):
+# the decoders learn to undo the push the team shares. The latent-usage term (mi_coef) does not
+# stop it, since it rewards any reading of z_g the regressor can recover from the joint action,
+# agent-specific ones included. With the term read on the team's mean action (mi_reads:
+# team_mean), only a reading the agents share counts; the mean divides each agent's action by N,
+# so mi_coef 1 is a different strength there than with the joint reading (not matched here).
 # In single-seed N = 10 runs to 20,000 steps (the diagnosis above, not a comparison): with it
-# common_corr stayed positive (0.23 -> 0.53) and the perturbations' correlation was 0.37 at 20,000
-# (0.10 without), with 45% of pre-activations saturated; with the pre-tanh penalty added
-# (preact_l2 1e-3) 9% saturated, std 0.30-0.38 (OU's 0.38) and correlation 0.82, 0.82, 0.61 at
-# 5,000, 10,000, 20,000. Those single runs evaluated worse than the coordinated FLE's at 20,000
-# (mean z_g: -46.0 against 4.6), so whether the design learns is the open question this spec asks.
+# common_corr stayed positive (0.23, 0.70, 0.53 at 5,000, 10,000, 20,000) and the perturbations'
+# correlation was 0.37 at 20,000 (0.10 with the joint reading), with 45% of pre-activations
+# saturated; with the pre-tanh penalty added (preact_l2 1e-3) 9% saturated, std 0.30-0.38 and
+# correlation 0.82, 0.82, 0.61. At 20,000 steps the penalised run evaluated worse than the
+# coordinated FLE's run (`fle eval RUN --latent mean --episodes 10`, measured, not committed:
+# -46.0 against 4.6, one seed each), so whether the design learns is the open question this spec
+# asks.
 #
 # Budget and setting: configs/coordinated.yaml's N = 10 part (Waterworld, paper env preset,
 # n_coop = 10, 60,000 env steps, its base settings), where every arm failed and the coordinated

@@ -296,9 +296,6 @@ def validate(cfg: Config) -> Config:
     if cfg.latent_corr > 0 and cfg.latent_hold != 1:
         raise ConfigError(f"latent_corr: {cfg.latent_corr} and latent_hold: {cfg.latent_hold} both set; choose "
                           "a correlated latent (latent_corr) or a held one (latent_hold), not both")
-    if cfg.mi_reads != "joint" and cfg.mi_coef == 0:
-        raise ConfigError(f"mi_reads: {cfg.mi_reads!r} chooses what the latent-usage term reads, and mi_coef is 0 "
-                          "(the term is off): set mi_coef > 0 or leave mi_reads out")
     if cfg.latent_corr >= 1.0:
         raise ConfigError("latent_corr: got 1.0, must be < 1 (a latent that never changes is latent_hold: 0)")
     if cfg.agent_updates == "sequential" and cfg.algo == "ps_ddpg":

@@ -40,6 +40,13 @@ def make_config(*layers: dict) -> Config:
     if cfg.algo not in ALGOS:
         raise ConfigError(f"algo: unknown '{cfg.algo}'{did_you_mean(cfg.algo, ALGOS)}, "
                           f"choose one of {', '.join(ALGOS)}")
+    if cfg.mi_reads != "joint" and "mi_reads" not in unread(cfg.algo):
+        if cfg.mi_coef == 0:
+            raise ConfigError(f"mi_reads: {cfg.mi_reads!r} chooses what the latent-usage term reads, and mi_coef "
+                              "is 0 (the term is off): set mi_coef > 0 or leave mi_reads out")
+        if not ALGOS[cfg.algo].cls.shared_latent:
+            raise ConfigError(f"mi_reads: {cfg.mi_reads!r} rewards a reading of z_g the team shares, and "
+                              f"{cfg.algo} draws a latent per agent: use 'joint' (or algo fle)")
     try:
         spec = get_env_spec(cfg.env)
         if cfg.env_preset != "default" and cfg.env_preset not in spec.presets:

@@ -36,8 +36,10 @@ ARMS = {
     "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None},
     "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003},
     "PS-DDPG": {"algo": "ps_ddpg"},
-    "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0},
-    "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0},
+    "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "out_init": None,
+                           "preact_l2": 0.0},
+    "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0, "latent_corr": 0.0,
+                                        "out_init": None, "preact_l2": 0.0, "mi_reads": "joint"},
     "FLE coordinated": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint"},
     # configs/coordinated_long.yaml's added arm: no latent-usage term, the first author's pre-tanh penalty
     "FLE coordinated-2": {"algo": "fle", **COORDINATED, "mi_coef": 0.0, "preact_l2": 0.001},
@@ -45,7 +47,7 @@ ARMS = {
     "FLE coordinated-3": {"algo": "fle", **COORDINATED, "mi_reads": "team_mean", "preact_l2": 0.001},
 }
 # what a config written before a setting existed holds for it
-UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
+UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
 # the planned comparisons, one Holm family: (name, arm a, arm b)
 PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
            ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
@@ -58,16 +60,18 @@ SECOND = [("C5", "FLE coordinated-2", "MADDPG, broadcast OU + out_init"),
 THIRD = [("D1", "FLE coordinated-3", "FLE coordinated"),
          ("D2", "FLE coordinated-3", "MADDPG, broadcast OU + out_init")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD}
-# the families each spec planned (a spec not named here: the first)
-SPEC_FAMILIES = {"coordinated_long.yaml": ["tests", "second_family"], "coordinated_team.yaml": ["team_family"]}
+# the families each spec planned; any other spec, or none named: the first two, each where its
+# arms are present (as before configs/coordinated_team.yaml)
+SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"]}
+DEFAULT_FAMILIES = ["tests", "second_family"]
 
 
 def arm_of(config: dict) -> str | None:
-    for label, want in ARMS.items():
-        if all(config.get(k, UNSET.get(k)) == v
-               for k, v in want.items()):
-            return label
-    return None
+    """The one arm whose settings ``config`` holds (None: a run of no arm)."""
+    found = [label for label, want in ARMS.items() if all(config.get(k, UNSET.get(k)) == v for k, v in want.items())]
+    if len(found) > 1:
+        raise SystemExit(f"error: a run's config matches the arms {found}: make their settings tell them apart")
+    return found[0] if found else None
 
 
 def evaluate_final(run, seed: int, episodes: int) -> None:
@@ -224,7 +228,7 @@ def main() -> int:
 
     # each spec's families of planned comparisons, each Holm-corrected over its own members
     families = {name: [(n, a, b, compare(finals[a], finals[b])) for n, a, b in FAMILIES[name]
-                       if a in finals and b in finals] for name in SPEC_FAMILIES.get(Path(spec).name, ["tests"])}
+                       if a in finals and b in finals] for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES)}
     for family in families.values():
         adjust([c for *_, c in family])
     tests, second, third = (families.get(k, []) for k in ("tests", "second_family", "team_family"))

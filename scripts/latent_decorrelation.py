@@ -17,7 +17,8 @@ plus the skip maps' mean pairwise cosine similarity and norm, the share of pre-a
 beyond |2| (tanh' < 0.07: saturated), and how the two paths combine: ``paths_corr``, the
 correlation of one agent's ``skip`` and ``decoder`` perturbations (negative: the networks undo
 the linear push), and ``common_corr``, the same for the team's mean perturbation (what the
-agents share of each path). Reads a run folder; writes nothing unless ``--json``.
+agents share of each path), with the spreads of the team's mean perturbation, ``common_skip_std``,
+``common_decoder_std`` and ``common_full_std`` (both paths at once, through the tanh). Reads a run folder; writes nothing unless ``--json``.
 
     python scripts/latent_decorrelation.py RUN_DIR [RUN_DIR ...] [--episodes 8] [--seed 0] [--json OUT]
 """
@@ -101,7 +102,8 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     env.close()
     out = {"run": run_dir, "env_steps": trained.env_steps, "agents": n,
            "skip_cos": float(cos[iu[0], iu[1]].mean().detach()), "skip_norm": float(w.norm(dim=1).mean().detach()),
-           "saturated": saturated / max(counted, 1), **path_correlations(paths, n)}
+           "saturated": saturated / max(counted, 1), **path_correlations(paths, n),
+           "common_full_std": team_mean_std(stats["full"])}
     for k, s in stats.items():
         out[f"{k}_std"], out[f"{k}_corr"] = float(np.nanmean(s.action_std())), float(np.nanmean(s.corr()))
     return out
@@ -123,8 +125,18 @@ def path_correlations(paths: PerturbationStats, n: int) -> dict:
 
     idx = np.arange(n)
     own = corr(cov[:, idx, n + idx], cov[:, idx, idx], cov[:, n + idx, n + idx])
-    common = corr(cov[:, s, d].mean((1, 2)), cov[:, s, s].mean((1, 2)), cov[:, d, d].mean((1, 2)))
-    return {"paths_corr": own, "common_corr": common}
+    v_s, v_d = cov[:, s, s].mean((1, 2)), cov[:, d, d].mean((1, 2))  # [E, A]: variances of the team means
+    common = corr(cov[:, s, d].mean((1, 2)), v_s, v_d)
+    return {"paths_corr": own, "common_corr": common, "common_skip_std": float(np.sqrt(np.maximum(v_s, 0)).mean()),
+            "common_decoder_std": float(np.sqrt(np.maximum(v_d, 0)).mean())}
+
+
+def team_mean_std(stats: PerturbationStats) -> float:
+    """The spread of the team's mean perturbation (mean over copies and action components)."""
+    count = np.maximum(stats.count, 1)
+    m = stats.s1 / count[:, None, None]
+    cov = stats.cross / count[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]
+    return float(np.sqrt(np.maximum(cov.mean((1, 2)), 0)).mean())
 
 
 def main(argv=None) -> int:
@@ -140,7 +152,8 @@ def main(argv=None) -> int:
     except (RunError, ConfigError, EnvError) as exc:
         print(f"latent_decorrelation: {exc}", file=sys.stderr)
         return 2
-    cols = ["env_steps", "skip_cos", "skip_norm", "saturated", "paths_corr", "common_corr"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
+    cols = ["env_steps", "skip_cos", "skip_norm", "saturated", "paths_corr", "common_corr", "common_skip_std",
+            "common_decoder_std", "common_full_std"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
     print("| run | " + " | ".join(cols) + " |")
     print("| --- |" + " --- |" * len(cols))
     for r in rows:

@@ -465,7 +465,11 @@ def test_mi_reads_needs_the_latent_usage_term():
 
     with pytest.raises(ConfigError, match="mi_reads: 'team_mean' chooses what the latent-usage term reads"):
         make_config({"algo": "fle", "recipe": "text"}, {"mi_reads": "team_mean"})
+    with pytest.raises(ConfigError, match="fle_indep draws a latent per agent"):
+        make_config({"algo": "fle_indep"}, {"mi_reads": "team_mean"})
     assert make_config({"algo": "fle"}, {"mi_reads": "team_mean"}).mi_reads == "team_mean"  # fle's mi_coef 1
+    # the DDPG family does not read it (a sweep may set it over mixed algorithms)
+    assert make_config({"algo": "maddpg", "recipe": "text"}, {"mi_reads": "team_mean"}).algo == "maddpg"
 
 
 @pytest.mark.parametrize("agent_updates", ["joint", "sequential"])

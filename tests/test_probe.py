@@ -375,17 +375,25 @@ def test_latent_decorrelation_tells_paths_that_cancel_from_paths_that_add():
     shared = rng.standard_normal((steps, 3, 1, a))
     skip = shared + 0.5 * rng.standard_normal((steps, 3, n, a))  # a common push plus each agent's own
     other = rng.standard_normal((steps, 3, n, a))
-    for decoder, own, common in ((-skip, -1.0, -1.0), (skip, 1.0, 1.0), (other, 0.0, 0.0),
-                                 (-shared + 0 * skip, None, -1.0)):  # undoes the common part only
+    skip = skip + np.array([3.0, -2.0])  # a mean the covariances must remove
+    # exact values: the last case undoes the common part only, so corr(skip_i, -shared) = -1 / sqrt(1.25)
+    # and corr(mean skip, -shared) = -1 / mean_std
+    mean_std = math.sqrt(1 + 0.25 / n)  # the team mean of skip: shared plus the agents' own parts averaged
+    for decoder, own, common, spread in ((-0.3 * skip, -1.0, -1.0, 0.3 * mean_std), (skip, 1.0, 1.0, mean_std),
+                                         (other, 0.0, 0.0, 1 / math.sqrt(n)),
+                                         (-shared + 0 * skip, -1 / math.sqrt(1.25), -1 / mean_std, 1.0)):
         paths = PerturbationStats(3, 2 * n, a)
         for t in range(steps):
             paths.add(np.concatenate([skip[t], np.broadcast_to(decoder[t], skip[t].shape)], 1), np.ones(3, bool))
         got = split.path_correlations(paths, n)
-        assert got["common_corr"] == pytest.approx(common, abs=0.05)
-        if own is not None:
-            assert got["paths_corr"] == pytest.approx(own, abs=0.05)
-        else:  # each agent's own part survives: a weaker, still negative, per-agent correlation
-            assert -0.95 < got["paths_corr"] < -0.5
+        assert got["common_corr"] == pytest.approx(common, abs=0.02)
+        assert got["paths_corr"] == pytest.approx(own, abs=0.02)
+        assert got["common_skip_std"] == pytest.approx(mean_std, rel=0.03)
+        assert got["common_decoder_std"] == pytest.approx(spread, rel=0.03)
+    full = PerturbationStats(3, n, a)  # the team-mean spread of one path alone: skip's
+    for t in range(steps):
+        full.add(skip[t], np.ones(3, bool))
+    assert split.team_mean_std(full) == pytest.approx(mean_std, rel=0.03)
 
 
 def test_a_checkpoint_of_another_config_is_one_line_for_every_reader(trained_run, tmp_path, capsys):
@@ -409,6 +417,36 @@ def test_latent_decorrelation_refuses_a_run_without_the_skip_path(trained_run, c
     assert script("latent_decorrelation").main([str(trained_run)]) == 2
     err = capsys.readouterr().err
     assert "needs to be an FLE run with latent_skip > 0 (got maddpg" in err and err.count("\n") == 1
+
+
+def test_coordinated_summary_tells_every_arm_apart():
+    # each spec arm's resolved config belongs to its arm alone, and a setting an arm does not name
+    # (mi_reads, preact_l2, latent_corr) keeps a run out of the arms that leave it at its default
+    from test_report import script
+
+    from fle.config import to_dict
+    from fle.training import make_config
+
+    summary = script("coordinated_summary")
+    coordinated = {"latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003, "mi_coef": 1.0}
+    arms = {"MADDPG (independent OU)": ("maddpg", {}),
+            "MADDPG, broadcast OU": ("maddpg", {"ou_corr": 1.0}),
+            "MADDPG, broadcast OU + out_init": ("maddpg", {"ou_corr": 1.0, "out_init": 0.003}),
+            "PS-DDPG": ("ps_ddpg", {}),
+            "FLE (paper's text)": ("fle", {}),
+            "FLE, fle's defaults (mi_coef 1)": ("fle", {"mi_coef": 1.0}),
+            "FLE coordinated": ("fle", coordinated),
+            "FLE coordinated-2": ("fle", {**coordinated, "mi_coef": 0.0, "preact_l2": 0.001}),
+            "FLE coordinated-3": ("fle", {**coordinated, "mi_reads": "team_mean", "preact_l2": 0.001})}
+    assert set(arms) == set(summary.ARMS)
+    for label, (algo, sets) in arms.items():
+        cfg = to_dict(make_config({"algo": algo, "recipe": "text", "env": "waterworld", "agents": 5}, sets))
+        assert summary.arm_of(cfg) == label
+    del cfg["mi_reads"]  # a config written before the setting existed: joint
+    assert summary.arm_of(cfg) is None
+    for sets in ({"mi_coef": 1.0, "mi_reads": "team_mean"}, {"mi_coef": 1.0, "latent_corr": 0.85},
+                 {"preact_l2": 0.001}):
+        assert summary.arm_of(to_dict(make_config({"algo": "fle", "recipe": "text"}, sets))) is None
 
 
 def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path):

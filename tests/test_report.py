@@ -863,3 +863,25 @@ def test_latent_defaults_applies_the_rule_fixed_before_the_study(tmp_path, capsy
     assert rule.main([str(tmp_path / "bad.csv")]) == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "not an `fle report` summary.csv" in err
+
+
+def test_same_runs_ignores_the_clock_and_finds_the_first_difference(tmp_path, capsys):
+    # scripts/same_runs.py: the check behind "a rerun reproduces the committed runs bit for bit"
+    same_runs = script("same_runs")
+    header = "env_steps,episodes,updates,wall_s,steps_per_s,eval/return_mean\n"
+    for side, wall, value in (("a", "10.5", "-7.25"), ("b", "99.0", "-7.25"), ("c", "10.5", "-7.2500001")):
+        run = tmp_path / side / "point" / "fle" / "s0"
+        run.mkdir(parents=True)
+        (run / "metrics.csv").write_text(header + f"1000,1,10,{wall},95.2,\n2000,2,20,{wall},96.0,{value}\n")
+    a, b, c = (str(tmp_path / x) for x in "abc")
+    assert same_runs.main([a, b]) == 0  # only the clock differs
+    assert "point/fle/s0: identical" in capsys.readouterr().out
+    assert same_runs.main([a, c]) == 1
+    assert "row 2 (env_steps 2000), eval/return_mean: -7.25 against -7.2500001" in capsys.readouterr().out
+    (tmp_path / "a" / "other" / "s1").mkdir(parents=True)
+    (tmp_path / "a" / "other" / "s1" / "metrics.csv").write_text(header)
+    assert same_runs.main([a, b]) == 1  # a run of A without its twin
+    assert "other/s1: no such run under B" in capsys.readouterr().out
+    assert same_runs.main([a, b, "--points", "point"]) == 0
+    assert same_runs.main([a, str(tmp_path / "none")]) == 2
+    assert "B_DIR" in capsys.readouterr().err

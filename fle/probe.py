@@ -64,12 +64,16 @@ class PerturbationStats:
         var = self.s2 / n - (self.s1 / n) ** 2
         return np.sqrt(np.maximum(var, 0.0)).mean((1, 2))
 
+    def cov(self) -> np.ndarray:
+        """``[n_envs, N, N, A]``: each copy's covariance of the agents' additions, per action component."""
+        n = np.maximum(self.count, 1)
+        m = self.s1 / n[:, None, None]                                          # [n_envs, N, A]
+        return self.cross / n[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]
+
     def corr(self) -> np.ndarray:
         """``[n_envs]``, NaN for one agent or where no two agents' additions vary."""
         n_agents = self.s1.shape[1]
-        n = np.maximum(self.count, 1)
-        m = self.s1 / n[:, None, None]                                                 # [n_envs, N, A]
-        cov = self.cross / n[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]  # [n_envs, N, N, A]
+        cov = self.cov()                                                                 # [n_envs, N, N, A]
         var = np.diagonal(cov, axis1=1, axis2=2).transpose(0, 2, 1)                    # [n_envs, N, A]
         denom = np.sqrt(np.maximum(var[:, :, None, :] * var[:, None, :, :], 0.0))
         iu = np.triu_indices(n_agents, 1)

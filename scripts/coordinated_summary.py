@@ -60,6 +60,10 @@ SECOND = [("C5", "FLE coordinated-2", "MADDPG, broadcast OU + out_init"),
 THIRD = [("D1", "FLE coordinated-3", "FLE coordinated"),
          ("D2", "FLE coordinated-3", "MADDPG, broadcast OU + out_init")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD}
+FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
+                 "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
+                 "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
+                                "two)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"]}
@@ -231,7 +235,6 @@ def main() -> int:
                        if a in finals and b in finals] for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES)}
     for family in families.values():
         adjust([c for *_, c in family])
-    tests, second, third = (families.get(k, []) for k in ("tests", "second_family", "team_family"))
 
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
              f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
@@ -253,25 +256,17 @@ def main() -> int:
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
                      f"{fmt(*r['eval_last'])} |")
-    if tests:
-        lines += ["", "## Planned comparisons (final evaluation; one Holm family of four)", "",
-                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     def test_rows(family):
         for name, a, b, c in family:
             diff = np.mean(finals[a]) - np.mean(finals[b])
             yield (f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
                    f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
 
-    lines += test_rows(tests)
-    if second:
-        lines += ["", "## The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)", "",
-                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(second)]
-    if third:
-        lines += ["", "## The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of two)", "",
-                  "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-                  "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(third)]
+    for key, family in families.items():
+        if family:
+            lines += ["", f"## {FAMILY_TITLES[key]}", "",
+                      "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
+                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(family)]
     if args.window:
         lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")

@@ -18,7 +18,8 @@ beyond |2| (tanh' < 0.07: saturated), and how the two paths combine: ``paths_cor
 correlation of one agent's ``skip`` and ``decoder`` perturbations (negative: the networks undo
 the linear push), and ``common_corr``, the same for the team's mean perturbation (what the
 agents share of each path), with the spreads of the team's mean perturbation, ``common_skip_std``,
-``common_decoder_std`` and ``common_full_std`` (both paths at once, through the tanh). Reads a run folder; writes nothing unless ``--json``.
+``common_decoder_std`` and ``common_full_std`` (both paths at once, through the tanh). Reads a run
+folder; writes nothing unless ``--json``.
 
     python scripts/latent_decorrelation.py RUN_DIR [RUN_DIR ...] [--episodes 8] [--seed 0] [--json OUT]
 """
@@ -113,9 +114,7 @@ def path_correlations(paths: PerturbationStats, n: int) -> dict:
     """From running sums over the skip (agents 0..N-1) and decoder (N..2N-1) parts: the mean over
     copies and action components of corr(skip_i, decoder_i), averaged over agents, and of
     corr(mean_i skip_i, mean_j decoder_j)."""
-    count = np.maximum(paths.count, 1)
-    m = paths.s1 / count[:, None, None]
-    cov = paths.cross / count[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]  # [E, 2N, 2N, A]
+    cov = paths.cov()  # [E, 2N, 2N, A]
     s, d = slice(0, n), slice(n, 2 * n)
 
     def corr(c_sd, v_s, v_d):
@@ -133,10 +132,7 @@ def path_correlations(paths: PerturbationStats, n: int) -> dict:
 
 def team_mean_std(stats: PerturbationStats) -> float:
     """The spread of the team's mean perturbation (mean over copies and action components)."""
-    count = np.maximum(stats.count, 1)
-    m = stats.s1 / count[:, None, None]
-    cov = stats.cross / count[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]
-    return float(np.sqrt(np.maximum(cov.mean((1, 2)), 0)).mean())
+    return float(np.sqrt(np.maximum(stats.cov().mean((1, 2)), 0)).mean())
 
 
 def main(argv=None) -> int:

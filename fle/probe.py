@@ -10,7 +10,10 @@ passes, ...), the team's return, and what the exploration looks like in action s
   the action at z_g = mu), per agent and action dimension, then averaged;
 - ``corr``: the Pearson correlation over the episode's steps of ``d_i`` and ``d_j`` for the same
   action dimension, averaged over agent pairs i < j and dimensions: 1 when the team moves as one,
-  0 when each agent explores alone.
+  0 when each agent explores alone;
+- ``act_std`` and ``act_corr``: the same of the whole action taken (policy plus exploration,
+  clipped to the action box): whether the team moves together once the policy's own actions are
+  counted (a shared push can be drowned by agent-specific actions).
 
 Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
 ``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
@@ -20,7 +23,9 @@ policy without exploration (the floor).
 ``--run RUN_DIR`` probes a trained learner instead: the run's env, team and algorithm, its
 checkpoint's weights (``--checkpoint latest|best``), and its own exploration as training left it
 (an annealed OU sigma at the run's clock; a fresh process per copy, as an evaluation draws one):
-what a design explores *after* training, beside what it explored at step 0."""
+what a design explores *after* training, beside what it explored at step 0. With ``--explore
+none`` the trained policy acts alone (FLE at z_g = mu), on the same episodes: what the policy
+does to the team without its exploration."""
 
 from __future__ import annotations
 
@@ -102,7 +107,8 @@ class ZeroPolicy:
 def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained | None = None) -> dict:
     """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``.
     ``trained``: a run's checkpoint (``fle.training.read_trained``) whose learner scheme ``algo``
-    probes, built for ``cfg`` (the run's own config, or one that differs in its exploration only)."""
+    probes under its exploration and scheme ``none`` without (FLE at z_g = mu), built for ``cfg``
+    (the run's own config, or one that differs in its exploration only)."""
     if scheme not in SCHEMES:
         raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
     rng = seed_everything(seed)
@@ -119,6 +125,13 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained |
             @torch.no_grad()
             def explore(obs):
                 return learner.explore(torch.as_tensor(obs, dtype=torch.float32, device=learner.device))
+        elif trained is not None:  # "none" on a trained run: its policy alone (FLE: z_g = mu)
+            learner = trained.replace(cfg=cfg).learner(env)
+
+            @torch.no_grad()
+            def explore(obs):
+                act = learner.act(obs, latent="mean")
+                return act, act
         else:
             noise = OUNoise((episodes, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng,
                             corr=cfg.ou_corr) if scheme == "ou" else None
@@ -132,6 +145,7 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained |
 def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
     """The first episode of every copy under ``explore(obs) -> (action, policy's action)``."""
     stats = PerturbationStats(episodes, env.n_agents, env.act_dim)
+    taken = PerturbationStats(episodes, env.n_agents, env.act_dim)  # the whole action, as the env clips it
     ep_return = np.zeros(episodes)
     task = {k: np.zeros(episodes) for k in env.episode_stat_names}
     finished = np.zeros(episodes, bool)
@@ -140,6 +154,7 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
         act, base = explore(obs)
         live = ~finished
         stats.add(np.asarray(act) - np.asarray(base), live)
+        taken.add(np.clip(act, -1.0, 1.0), live)
         res = env.step(np.ascontiguousarray(act, np.float32))
         ep_return += np.where(live, res.reward.sum(1), 0.0)
         done = (res.terminated | res.truncated) & live
@@ -148,9 +163,11 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
         finished |= done
         obs = res.obs
     std, corr = stats.action_std(), stats.corr()
+    act_std, act_corr = taken.action_std(), taken.corr()
     return [{"episode": e, "steps": int(stats.count[e]), "return": float(ep_return[e]),
              **{k: float(v[e]) for k, v in task.items()},
-             "action_std": float(std[e]), "corr": float(corr[e])} for e in range(episodes)]
+             "action_std": float(std[e]), "corr": float(corr[e]),
+             "act_std": float(act_std[e]), "act_corr": float(act_corr[e])} for e in range(episodes)]
 
 
 def summarise(rows: list[dict]) -> dict[str, list[float]]:
@@ -196,9 +213,10 @@ def trained(args) -> Trained:
     """``--run``: the run's config and checkpoint."""
     given = [flag for flag, v in (("ENV", args.env), ("--agents", args.agents), ("--algo", args.algo),
                                   ("--preset", args.preset), ("--rho", args.rho), ("--set", args.set)) if v]
-    if given or args.explore not in (None, "algo"):
-        raise ConfigError(f"--run probes the run's own learner with its own config: leave out "
-                          f"{', '.join(given) or '--explore'}")
+    if given or args.explore not in (None, "algo", "none"):
+        raise ConfigError(f"--run probes the run's own learner with its own config and exploration "
+                          f"(--explore algo, the default) or none (--explore none): leave out "
+                          f"{', '.join(given) or '--explore ' + args.explore}")
     return read_trained(args.run, args.checkpoint, flag="--run")
 
 
@@ -207,7 +225,7 @@ def main(argv: list[str]) -> int:
     if args.run is not None:
         run = trained(args)
         cfg = run.cfg
-        args.explore = "algo"
+        args.explore = args.explore or "algo"
     elif args.env is None:
         raise ConfigError("probe: name an environment (see `fle list`), or a trained run with --run RUN_DIR")
     else:
@@ -236,7 +254,9 @@ def main(argv: list[str]) -> int:
     what = {"ou": f"zero policy + OU (rho {cfg.ou_corr:g})", "none": "zero policy, no exploration",
             "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
     if run is not None:
-        what = f"{cfg.algo} trained {run.env_steps:,} env steps ({args.run}), its own exploration"
+        how = "its own exploration" if args.explore == "algo" else (
+            "no exploration" + (" (z_g = mu)" if cfg.algo.startswith("fle") else ""))
+        what = f"{cfg.algo} trained {run.env_steps:,} env steps ({args.run}), {how}"
     print(f"probe: {cfg.env} N={cfg.agents}, {what}, {args.episodes} episodes, seed {args.seed}")
     if not args.summary_only:
         print("episode " + " ".join(f"{k:>12s}" for k in keys))

@@ -78,6 +78,8 @@ def test_probe_statistics_are_those_of_the_actions_the_env_received(monkeypatch,
         pairs = [np.corrcoef(a[:, i, k], a[:, j, k])[0, 1] for i in range(NA) for j in range(i + 1, NA)
                  for k in range(A)]
         assert row["corr"] == pytest.approx(np.mean(pairs), abs=1e-9)
+        # a zero policy: the whole action taken is the exploration's, so its statistics are the same
+        assert (row["act_std"], row["act_corr"]) == pytest.approx((row["action_std"], row["corr"]), abs=1e-9)
     corr = result["summary"]["corr"][0]
     if rho == 1.0:
         assert corr == pytest.approx(1.0)
@@ -308,6 +310,24 @@ def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
     # the run's weights: an actor saturated at +1 leaves the noise only its negative half, min(n, 0),
     # whose std is sqrt(1/2 - 1/(2 pi)) = 0.58 of n's
     assert 0.45 < std(with_output(50.0)) / annealed < 0.7
+
+
+def test_probe_of_a_run_without_exploration_plays_its_policy_alone(trained_run, capsys):
+    import dataclasses
+
+    run = probe_mod.read_trained(trained_run)
+    alone = probe_mod.probe(run.cfg, "none", 4, seed=3, trained=run)
+    assert all(r["action_std"] == 0 and math.isnan(r["corr"]) for r in alone["episodes"])
+    # the same episodes as its own exploration at sigma 0: the policy's actions, step for step
+    silent = dataclasses.replace(run.cfg, ou_sigma=0.0, ou_sigma_end=None)
+    quiet = probe_mod.probe(silent, "algo", 4, seed=3, trained=run)
+    for a, b in zip(alone["episodes"], quiet["episodes"]):
+        assert (a["return"], a["act_std"], a["turned"]) == (b["return"], b["act_std"], b["turned"])
+    assert alone["summary"]["act_std"][0] > 0  # the trained actor's actions vary with the observation
+    noisy = probe_mod.probe(run.cfg, "algo", 4, seed=3, trained=run)
+    assert noisy["summary"]["act_std"][0] != alone["summary"]["act_std"][0]
+    assert main(["probe", "--run", str(trained_run), "--explore", "none", "--episodes", "1", "--summary-only"]) == 0
+    assert "maddpg trained 100 env steps" in (out := capsys.readouterr().out) and "no exploration" in out
 
 
 def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_run, capsys, tmp_path):

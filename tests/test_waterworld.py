@@ -547,3 +547,25 @@ def test_bench_env_bad_arguments_are_one_line_and_exit_2(argv, message, capsys):
     assert main(["bench", "env", *argv]) == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_team_statistics_are_step_means_of_the_spread_and_the_crowd_and_a_count_of_solo_touches():
+    # three pursuers, n_coop 3: two on food 0 (no capture), the third alone on food 1, then all apart
+    env = make(n_agents=3, n_food=2, n_coop=3)
+    pursuers = np.array([(0.4, 0.5), (0.6, 0.5), (0.2, 0.25)], np.float32)
+    scene(env, pursuers, food=[(0.5, 0.5), (0.2, 0.2)])
+    first = env.step(still(env)).episode_stats
+    centroid = pursuers.mean(0)
+    spread1 = np.linalg.norm(pursuers - centroid, axis=1).mean()
+    assert first["captures"][0] == 0 and first["solo_touches"][0] == 1
+    assert first["food_crowd"][0] == 2 and first["spread"][0] == pytest.approx(spread1, rel=1e-6)
+    # the food moved nowhere (at rest), pursuers far from both: crowd 0 and no touch this step
+    env.state[0:2, env.n_food + env.n_poison:, 0] = np.array([(0.9, 0.9), (0.9, 0.7), (0.7, 0.9)], np.float32).T
+    second = env.step(still(env)).episode_stats
+    spread2 = np.linalg.norm(np.array([(0.9, 0.9), (0.9, 0.7), (0.7, 0.9)]) - [2.5 / 3, 2.5 / 3], axis=1).mean()
+    assert second["food_crowd"][0] == pytest.approx(1.0)  # (2 + 0) / 2 steps
+    assert second["spread"][0] == pytest.approx((spread1 + spread2) / 2, rel=1e-5)
+    assert second["solo_touches"][0] == 1
+    # a new episode (set_state, as a reset) counts afresh
+    scene(env, pursuers, food=[(0.5, 0.5), (0.2, 0.2)])
+    assert env.step(still(env)).episode_stats["food_crowd"][0] == 2

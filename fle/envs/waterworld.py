@@ -115,7 +115,12 @@ class WaterworldVec(VecEnv):
     :meth:`set_state` lays out a scene by hand.
     """
 
-    episode_stat_names = ("captures", "poison_hits")
+    # captures and poison hits are counts; the rest say how near the team came to a joint capture
+    # (issue 28: why a team stops catching together): `spread`, the pursuers' mean distance from
+    # their centroid, `food_crowd`, the most pursuers touching any one food (a capture needs
+    # n_coop), both averaged over the episode's steps; `solo_touches`, the (food, step) pairs
+    # with one pursuer alone on the food, the encounter reward's events
+    episode_stat_names = ("captures", "poison_hits", "spread", "food_crowd", "solo_touches")
 
     def __init__(self, settings: WaterworldSettings, n_agents: int, n_envs: int = 1,
                  seed: int | Sequence[int] | None = None):
@@ -152,6 +157,9 @@ class WaterworldVec(VecEnv):
         self.t = np.zeros(n_envs, np.int64)
         self.captures = np.zeros(n_envs, np.int64)
         self.poison_hits = np.zeros(n_envs, np.int64)
+        self.spread_sum = np.zeros(n_envs, np.float64)  # sums over the episode's steps
+        self.crowd_sum = np.zeros(n_envs, np.float64)
+        self.solo_touches = np.zeros(n_envs, np.int64)
         self._speed = np.zeros((self.n_discs, 1), np.float32)  # launch speed of each disc
         self._speed[self._food] = s.ev_speed
         self._speed[self._poison] = s.poison_speed
@@ -245,6 +253,11 @@ class WaterworldVec(VecEnv):
             reward[:] = reward.sum(axis=0)
         self.captures += caught.sum(axis=0)
         self.poison_hits += hit.sum(axis=0)
+        self.solo_touches += (food_n == 1).sum(axis=0)
+        if len(food_n):
+            self.crowd_sum += food_n.max(axis=0)
+        rel = x[:, p] - x[:, p].mean(axis=1, keepdims=True)  # pursuers' positions this step, as touched
+        self.spread_sum += np.sqrt(np.einsum("cib,cib->ib", rel, rel)).mean(axis=0)
         # 7. caught food and hit poison respawn at a uniform position with a fresh velocity
         respawn = np.concatenate([caught, hit])
         if respawn.any():
@@ -265,7 +278,9 @@ class WaterworldVec(VecEnv):
         obs = self._observe(touch)
         truncated = self.t >= s.max_steps
         stats = {"captures": self.captures.astype(np.float64),
-                 "poison_hits": self.poison_hits.astype(np.float64)}
+                 "poison_hits": self.poison_hits.astype(np.float64),
+                 "spread": self.spread_sum / self.t, "food_crowd": self.crowd_sum / self.t,
+                 "solo_touches": self.solo_touches.astype(np.float64)}
         final_obs = obs
         if truncated.any():
             final_obs = obs.copy()
@@ -300,9 +315,12 @@ class WaterworldVec(VecEnv):
         else:
             self._place(env[None, :], np.arange(self.n_discs)[:, None])
         self._draws[env] += np.uint64(1)  # the reset is an event of its own
-        self.t[env] = 0
-        self.captures[env] = 0
-        self.poison_hits[env] = 0
+        self._clear_tallies(env)
+
+    def _clear_tallies(self, env) -> None:
+        """A new episode's clock and statistics in the envs ``env`` (an index array or a slice)."""
+        for tally in (self.t, self.captures, self.poison_hits, self.spread_sum, self.crowd_sum, self.solo_touches):
+            tally[env] = 0
 
     # -- the optional obstacle (spec, "World": kept from the original MADRL world) ---------------
 
@@ -404,9 +422,7 @@ class WaterworldVec(VecEnv):
                 if value.shape not in (shape, shape[1:]):
                     raise ValueError(f"expected an array of shape {shape} or {shape[1:]}, got {value.shape}")
                 self.state[rows, discs] = np.broadcast_to(value, shape).transpose(2, 1, 0)
-        self.t[:] = 0
-        self.captures[:] = 0
-        self.poison_hits[:] = 0
+        self._clear_tallies(slice(None))
         return self._observe(self._contacts())
 
     def render(self, index: int = 0) -> np.ndarray:

@@ -2,7 +2,7 @@
 part and the 500,000-step N = 5 part): the team's own statistics, read by `fle probe`, at step 0
 and after training, with and without each design's exploration.
 
-    python scripts/team_spread.py SWEEP --out DIR [--arms LABEL ...] [--episodes 16] [--seed 0]
+    python scripts/team_spread.py SWEEP --out DIR [--arms LABEL ...] [--agents N] [--episodes 16] [--seed 0]
 
 Per arm, on the same episodes (probe seed ``--seed``): the untrained learner of the arm's config
 under its own exploration (step 0; its weights drawn from the probe's seed, so one per arm); then
@@ -56,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("sweep", help="a sweep folder (or its copy) holding runs with final checkpoints")
     ap.add_argument("--out", required=True)
     ap.add_argument("--arms", nargs="+", help=f"arm labels (default every arm present): {', '.join(ARMS)}")
+    ap.add_argument("--agents", type=int, help="only the runs with this many agents (a sweep of several teams)")
     ap.add_argument("--episodes", type=int, default=16)
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
@@ -70,7 +71,8 @@ def main(argv: list[str] | None = None) -> int:
     by_arm: dict[str, list] = {}
     for run in runs:
         label = arm_of(run.config)
-        if label is not None and (not args.arms or label in args.arms) and (run.path / "checkpoints" / "latest.pt").exists():
+        if (label is not None and (not args.arms or label in args.arms) and args.agents in (None, run.config["agents"])
+                and (run.path / "checkpoints" / "latest.pt").exists()):
             by_arm.setdefault(label, []).append(run)
     if not by_arm:
         print(f"team_spread: no run of {'the named arms' if args.arms else 'any arm'} with a final checkpoint "
@@ -79,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     order = [a for a in (args.arms or ARMS) if a in by_arm]
     envs = {(r.config["env"], r.config["agents"]) for rs in by_arm.values() for r in rs}
     if len(envs) != 1:
-        print(f"team_spread: the runs are of several envs or teams {sorted(envs)}: name arms of one", file=sys.stderr)
+        print(f"team_spread: the runs are of several envs or teams {sorted(envs)}: name one with --arms or --agents",
+              file=sys.stderr)
         return 2
     first = by_arm[order[0]][0]
     base = read_trained(first.path).cfg

@@ -27,6 +27,8 @@ import json
 import sys
 from pathlib import Path
 
+import torch
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from coordinated_summary import ARMS, arm_of  # noqa: E402  (the arm labels, one place)
@@ -86,6 +88,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     first = by_arm[order[0]][0]
     base = read_trained(first.path).cfg
+    if base.torch_threads:  # as fle probe does: small networks run faster on one thread here
+        torch.set_num_threads(base.torch_threads)
     ref = {}  # the zero policy's floors, OU at the first run's theta and sigma
     for name, scheme, rho in (("zero policy, no exploration", "none", 0.0),
                               ("zero policy, independent OU", "ou", 0.0),

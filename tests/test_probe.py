@@ -512,3 +512,35 @@ def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(t
         script("latent_decorrelation").decompose(str(other), episodes=1, seed=0)
     assert main(["eval", str(other), "--episodes", "1"]) == 2  # and the damage, once it is read
     assert "is damaged" in capsys.readouterr().err
+
+
+def test_team_spread_probes_each_arm_at_step_0_and_each_run_with_and_without_its_exploration(tmp_path, capsys):
+    # scripts/team_spread.py (issue 28: what keeps a Waterworld team apart)
+    from conftest import TINY
+    from test_report import script
+
+    sweep = tmp_path / "sweep"
+    coordinated = ["--set", "latent_skip=0.5", "--set", "latent_corr=0.85", "--set", "out_init=0.003",
+                   "--set", "mi_coef=1"]
+    for seed in (0, 1):
+        assert main(["train", "--env", "waterworld", "--agents", "2", "--algo", "fle", "--steps", "60", "--seed",
+                     str(seed), "--out", str(sweep / "p" / f"s{seed}"), *TINY, *coordinated,
+                     "--set", "env.max_steps=30"]) == 0
+    spread = script("team_spread")
+    assert spread.main([str(sweep), "--out", str(tmp_path / "out"), "--episodes", "2"]) == 0
+    data = json.loads((tmp_path / "out" / "team_spread.json").read_text())
+    ref = data["references"]
+    assert ref["zero policy, broadcast OU"]["corr"][0] == pytest.approx(1.0)
+    assert ref["zero policy, independent OU"]["corr"][0] < 0.99
+    assert ref["zero policy, no exploration"]["action_std"][0] == 0
+    arm = data["arms"]["FLE coordinated"]
+    assert arm["step0"]["corr"][0] > 0.95  # the coordinated latent moves the team as one at step 0
+    assert sorted(arm["runs"]) == ["p/s0", "p/s1"]
+    for r in arm["runs"].values():
+        assert r["env_steps"] == 60 and r["policy"]["action_std"][0] == 0 and r["after"]["action_std"][0] > 0
+        assert r["policy"]["spread"][0] > 0 and r["policy"]["food_crowd"][0] >= 0
+    table = (tmp_path / "out" / "team_spread.md").read_text()
+    assert table.count("| FLE coordinated |") == 3 and "trained 60, no exploration" in table
+    capsys.readouterr()
+    assert spread.main([str(sweep), "--out", str(tmp_path / "x"), "--agents", "5"]) == 2
+    assert "no run of any arm" in (err := capsys.readouterr().err) and err.count("\n") == 1

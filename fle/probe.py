@@ -13,7 +13,10 @@ passes, ...), the team's return, and what the exploration looks like in action s
   0 when each agent explores alone;
 - ``act_std`` and ``act_corr``: the same of the whole action taken (policy plus exploration,
   clipped to the action box): whether the team moves together once the policy's own actions are
-  counted (a shared push can be drowned by agent-specific actions).
+  counted (a shared push can be drowned by agent-specific actions);
+- ``act_gap``: the agents' mean distance of their episode-mean action from the team's mean
+  action. A correlation subtracts each agent's mean, so agents that fluctuate together while
+  each holds its own course show a high ``act_corr`` and a large ``act_gap``.
 
 Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
 ``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
@@ -68,6 +71,12 @@ class PerturbationStats:
         n = np.maximum(self.count, 1)[:, None, None]
         var = self.s2 / n - (self.s1 / n) ** 2
         return np.sqrt(np.maximum(var, 0.0)).mean((1, 2))
+
+    def mean_gap(self) -> np.ndarray:
+        """``[n_envs]``: the agents' mean distance (over action components) of their episode-mean
+        addition from the team's: what a correlation, blind to constant offsets, does not see."""
+        m = self.s1 / np.maximum(self.count, 1)[:, None, None]                 # [n_envs, N, A]
+        return np.linalg.norm(m - m.mean(1, keepdims=True), axis=2).mean(1)
 
     def cov(self) -> np.ndarray:
         """``[n_envs, N, N, A]``: each copy's covariance of the agents' additions, per action component."""
@@ -164,10 +173,12 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
         obs = res.obs
     std, corr = stats.action_std(), stats.corr()
     act_std, act_corr = taken.action_std(), taken.corr()
+    act_gap = taken.mean_gap()
     return [{"episode": e, "steps": int(stats.count[e]), "return": float(ep_return[e]),
              **{k: float(v[e]) for k, v in task.items()},
              "action_std": float(std[e]), "corr": float(corr[e]),
-             "act_std": float(act_std[e]), "act_corr": float(act_corr[e])} for e in range(episodes)]
+             "act_std": float(act_std[e]), "act_corr": float(act_corr[e]), "act_gap": float(act_gap[e])}
+            for e in range(episodes)]
 
 
 def summarise(rows: list[dict]) -> dict[str, list[float]]:

@@ -80,6 +80,10 @@ def test_probe_statistics_are_those_of_the_actions_the_env_received(monkeypatch,
         assert row["corr"] == pytest.approx(np.mean(pairs), abs=1e-9)
         # a zero policy: the whole action taken is the exploration's, so its statistics are the same
         assert (row["act_std"], row["act_corr"]) == pytest.approx((row["action_std"], row["corr"]), abs=1e-9)
+        means = a.astype(np.float64).mean(0)  # [N, A]: each agent's mean action over the episode
+        assert row["act_gap"] == pytest.approx(np.linalg.norm(means - means.mean(0), axis=1).mean(), rel=1e-6)
+        if rho == 1.0:
+            assert row["act_gap"] == pytest.approx(0.0, abs=1e-9)  # one process: one course
     corr = result["summary"]["corr"][0]
     if rho == 1.0:
         assert corr == pytest.approx(1.0)

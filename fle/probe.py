@@ -73,8 +73,8 @@ class PerturbationStats:
         return np.sqrt(np.maximum(var, 0.0)).mean((1, 2))
 
     def mean_gap(self) -> np.ndarray:
-        """``[n_envs]``: the agents' mean distance (over action components) of their episode-mean
-        addition from the team's: what a correlation, blind to constant offsets, does not see."""
+        """``[n_envs]``: the Euclidean distance of each agent's episode-mean addition from the
+        team's mean, averaged over agents: what a correlation, blind to constant offsets, does not see."""
         m = self.s1 / np.maximum(self.count, 1)[:, None, None]                 # [n_envs, N, A]
         return np.linalg.norm(m - m.mean(1, keepdims=True), axis=2).mean(1)
 
@@ -203,10 +203,11 @@ def build_parser() -> ArgParser:
     p = ArgParser(prog="fle probe", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("env", nargs="?", help="environment (see `fle list`) or pettingzoo:<module path>")
     p.add_argument("--run", metavar="RUN_DIR", help="probe this run's trained learner (its env, team, algorithm "
-                   "and config) under its own exploration")
+                   "and config) under its own exploration, or with --explore none its policy alone")
     p.add_argument("--checkpoint", choices=["latest", "best"], default="latest", help="with --run (default latest)")
     p.add_argument("--agents", type=bounded(int, min=1), help="number of agents (default 2)")
-    p.add_argument("--explore", help=f"scheme: {', '.join(SCHEMES)} (default ou; algo with --run)")
+    p.add_argument("--explore", help=f"scheme: {', '.join(SCHEMES)} (default ou; with --run algo, the default, "
+                   "or none)")
     p.add_argument("--rho", type=str, help="ou: the noise's correlation across agents in [0, 1] (ou_corr; "
                    "0 independent, 1 broadcast; default the config's, 0)")
     p.add_argument("--algo", help="algo: the learner whose exploration at initialisation is probed (default maddpg)")

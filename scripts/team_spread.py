@@ -82,10 +82,12 @@ def main(argv: list[str] | None = None) -> int:
               f"under '{args.sweep}'", file=sys.stderr)
         return 2
     order = [a for a in (args.arms or ARMS) if a in by_arm]
-    envs = {(r.config["env"], r.config["agents"]) for rs in by_arm.values() for r in rs}
+    # one env, team and env settings: the references are probed on the first run's
+    envs = {(r.config["env"], r.config["agents"], json.dumps(r.config.get("env_settings") or {}, sort_keys=True))
+            for rs in by_arm.values() for r in rs}
     if len(envs) != 1:
-        print(f"team_spread: the runs are of several envs or teams {sorted(envs)}: name one with --arms or --agents",
-              file=sys.stderr)
+        print(f"team_spread: the runs are of several envs, teams or env settings {sorted(envs)}: name one with "
+              "--arms or --agents", file=sys.stderr)
         return 2
     first = by_arm[order[0]][0]
     base = read_trained(first.path).cfg
@@ -107,11 +109,12 @@ def main(argv: list[str] | None = None) -> int:
                                         for r in rs}}
 
     n = base.agents
+    n_coop = base.env_settings.get("n_coop") or n  # Waterworld's default: every agent
     lines = [f"# What keeps the team apart: `fle probe` statistics, {base.env} N = {n}", "",
              f"    python scripts/team_spread.py {' '.join(argv if argv is not None else sys.argv[1:])}", "",
              f"{args.episodes} episodes per probe, probe seed {args.seed}, on {cpu_model()}. Per arm, mean ± s.e. "
              "over its seeds of each seed's episode mean. `food_crowd`: the most pursuers on any one food, "
-             f"averaged over the episode's steps (a joint capture needs {n}); `spread`: the pursuers' mean "
+             f"averaged over the episode's steps (a capture needs {n_coop}); `spread`: the pursuers' mean "
              "distance from their centroid (the square is 1 x 1); `corr`: the perturbations' cross-agent "
              "correlation (none without exploration); `act_corr`: that of the whole action taken, policy and exploration; "
              "`act_gap`: the agents' mean distance of their episode-mean action from the team's (0 when "

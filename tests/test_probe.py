@@ -334,6 +334,34 @@ def test_probe_of_a_run_without_exploration_plays_its_policy_alone(trained_run, 
     assert "maddpg trained 100 env steps" in (out := capsys.readouterr().out) and "no exploration" in out
 
 
+def test_probe_of_an_fle_run_without_exploration_acts_at_z_g_equal_mu(tmp_path):
+    from conftest import TINY
+
+    run_dir = tmp_path / "fle"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "fle", "--steps", "100", "--out",
+                 str(run_dir), *TINY, "--set", "latent_skip=0.5", "--set", "latent_corr=0.85"]) == 0
+    run = probe_mod.read_trained(run_dir)
+    alone = probe_mod.probe(run.cfg, "none", 4, seed=3, trained=run)["episodes"]
+
+    def played(latent):  # the same episodes, the run's learner acting at z_g = mu or a sampled z_g
+        probe_mod.seed_everything(3)
+        env = probe_mod.make_env(run.cfg, 4, 3)
+        learner = run.learner(env)
+
+        def act(obs):
+            with torch.no_grad():
+                a = learner.act(obs, latent=latent)
+            return a, a
+        try:
+            return probe_mod.rollout(env, act, 4, 3)
+        finally:
+            env.close()
+
+    assert [r["return"] for r in alone] == [r["return"] for r in played("mean")]
+    assert [r["act_std"] for r in alone] == [r["act_std"] for r in played("mean")]
+    assert [r["act_std"] for r in alone] != [r["act_std"] for r in played("sample")]
+
+
 def test_fle_probe_run_prints_the_run_and_refuses_settings_of_its_own(trained_run, capsys, tmp_path):
     out = tmp_path / "p.json"
     assert main(["probe", "--run", str(trained_run), "--episodes", "2", "--summary-only", "--json", str(out)]) == 0
@@ -540,9 +568,12 @@ def test_team_spread_probes_each_arm_at_step_0_and_each_run_with_and_without_its
     arm = data["arms"]["FLE coordinated"]
     assert arm["step0"]["corr"][0] > 0.95  # the coordinated latent moves the team as one at step 0
     assert sorted(arm["runs"]) == ["p/s0", "p/s1"]
-    for r in arm["runs"].values():
+    for name, r in arm["runs"].items():
         assert r["env_steps"] == 60 and r["policy"]["action_std"][0] == 0 and r["after"]["action_std"][0] > 0
-        assert r["policy"]["spread"][0] > 0 and r["policy"]["food_crowd"][0] >= 0
+        # the script's probes are fle probe's on the same episodes: its policy row is the policy alone
+        run = probe_mod.read_trained(sweep / name)
+        again = probe_mod.probe(run.cfg, "none", 2, 0, run)["summary"]
+        assert {k: v for k, v in r["policy"].items() if k != "corr"} == {k: v for k, v in again.items() if k != "corr"}
     table = (tmp_path / "out" / "team_spread.md").read_text()
     assert table.count("| FLE coordinated |") == 3 and "trained 60, no exploration" in table
     capsys.readouterr()

@@ -566,6 +566,22 @@ def test_team_statistics_are_step_means_of_the_spread_and_the_crowd_and_a_count_
     assert second["food_crowd"][0] == pytest.approx(1.0)  # (2 + 0) / 2 steps
     assert second["spread"][0] == pytest.approx((spread1 + spread2) / 2, rel=1e-5)
     assert second["solo_touches"][0] == 1
-    # a new episode (set_state, as a reset) counts afresh
+    # a new episode (set_state, as a reset) counts afresh: every statistic is the first step's again
     scene(env, pursuers, food=[(0.5, 0.5), (0.2, 0.2)])
-    assert env.step(still(env)).episode_stats["food_crowd"][0] == 2
+    again = env.step(still(env)).episode_stats
+    assert {k: float(v[0]) for k, v in again.items()} == {k: float(v[0]) for k, v in first.items()}
+
+
+def test_team_statistics_restart_with_the_episode_at_the_time_limit():
+    # two pursuers 0.2 apart on one side, food far: spread 0.1 at every step, crowd 0, no touch
+    env = make(n_agents=2, n_food=1, max_steps=2)
+    scene(env, [(0.1, 0.1), (0.3, 0.1)], food=[(0.8, 0.8)])
+    env.step(still(env))
+    res = env.step(still(env))
+    assert res.truncated[0] and res.episode_stats["spread"][0] == pytest.approx(0.1, rel=1e-5)
+    assert res.episode_stats["food_crowd"][0] == 0 and res.episode_stats["solo_touches"][0] == 0
+    # the next episode starts from a random layout: its first step's statistics are its own alone
+    start = env.state[0:2, env.n_food:, 0].T.copy()  # pursuers where the reset put them (at rest)
+    nxt = env.step(still(env)).episode_stats
+    assert nxt["spread"][0] == pytest.approx(np.linalg.norm(start - start.mean(0), axis=1).mean(), rel=1e-5)
+    assert env.t[0] == 1

@@ -1,0 +1,91 @@
+env: vmas:navigation
+agents: 3
+algo: maddpg
+preset: cpu
+recipe: text
+env_preset: paper
+steps: 600000
+seed: 1
+out: runs/bml/navigation_600k/fle/s1
+device: cpu
+env_settings:
+  max_steps: 100
+  collisions: true
+  agents_with_same_goal: 1
+  observe_all_goals: false
+  shared_rew: false
+  split_goals: false
+  lidar_range: 0.35
+  agent_radius: 0.1
+  device: cpu
+torch_threads: 1
+actor_hidden:
+- 256
+- 256
+critic_hidden:
+- 256
+- 256
+commander_hidden:
+- 128
+- 128
+latent_dim: 15
+local_latent_dim: 15
+local_latent_hidden:
+- 64
+activation: tanh
+init: torch
+init_gain: 1.0
+actor_lr: 5.0e-05
+critic_lr: 5.0e-05
+commander_lr: null
+gamma: 0.99
+tau: 0.005
+beta: 0.01
+grad_clip: 15.0
+grad_clip_scope: global
+batch_size: 128
+buffer_size: 1000000
+learning_starts: 6000
+update_every: 600
+updates_per_round: 1000
+n_envs: 10
+env_workers: 0
+reward_norm: false
+reward_norm_mode: running_std
+others_actions: batch
+actor_q: all
+target_action: online
+time_limit: terminate
+agent_updates: joint
+agent_batch: own
+preact_l2: 0.0
+out_init: null
+mi_coef: 0.0
+mi_reads: joint
+latent_corr: 0.0
+latent_hold: 1
+share_local_latent: false
+latent_skip: 0.0
+ou_theta: 1.0
+ou_sigma: 0.8
+ou_corr: 0.0
+ou_sigma_end: 0.01
+ou_anneal_steps: 200000
+replay_float16: false
+eval_every: 60000
+eval_episodes: 10
+eval_latent: sample
+eval_modes: primary
+mode_samples: 200
+log_every: 6000
+checkpoint_every: 600000
+checkpoint_replay: true
+replay_max_mb: 512.0
+progress: false
+versions:
+  fle: 0.1.0
+  torch: 2.13.0+cpu
+  pettingzoo: 1.27.0
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+  env_release: vmas 1.5.2

@@ -21,6 +21,7 @@
 # committed runs of results/coordinated/team_n10/ (whether they do is reported).
 #
 #   fle sweep configs/coordinated_poison.yaml --out runs/coordinated_poison --workers 2
+#   python scripts/coordinated_summary.py runs/coordinated_poison --out results/coordinated/poison_n10 --spec configs/coordinated_poison.yaml --evaluate
 #
 # Arms, 5 seeds each, in the order they run:
 #   maddpg ou_corr=1 out_init=0.003, env.poison_reward 0     (P-broadcast)
@@ -29,7 +30,8 @@
 #   fle coordinated                                          (reference)
 #
 # Metric (the returns differ in what they count, so they are not compared): joint captures per
-# training episode over the last 20,000 steps (train/captures, mean of the rows after 40,000).
+# training episode over the last 20,000 steps (train/captures, the mean of the rows logged from
+# 40,000 to 60,000 steps, both included: coordinated_summary's "captures (last)").
 # Comparisons, Welch's t and Mann-Whitney U, two-sided, Holm over these two:
 #   E1 P-broadcast vs its reference      E2 P-coordinated vs its reference
 # Rule: "the poison term pulls the team apart" if E1 and E2 both show more joint captures without

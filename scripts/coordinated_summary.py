@@ -45,9 +45,15 @@ ARMS = {
     "FLE coordinated-2": {"algo": "fle", **COORDINATED, "mi_coef": 0.0, "preact_l2": 0.001},
     # configs/coordinated_team.yaml's: the usage term read on the team's mean action, and the penalty
     "FLE coordinated-3": {"algo": "fle", **COORDINATED, "mi_reads": "team_mean", "preact_l2": 0.001},
+    # configs/coordinated_poison.yaml's: two arms above with the poison penalty set to 0
+    "MADDPG, broadcast OU + out_init, no poison penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
+                                                           "env_settings": {"poison_reward": 0.0}},
+    "FLE coordinated, no poison penalty": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint",
+                                           "env_settings": {"poison_reward": 0.0}},
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
+# an arm that names no env settings is of the env's defaults: a run that changes one is not of it
 # the planned comparisons, one Holm family: (name, arm a, arm b)
 PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
            ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
@@ -59,20 +65,29 @@ SECOND = [("C5", "FLE coordinated-2", "MADDPG, broadcast OU + out_init"),
 # configs/coordinated_team.yaml's family, Holm over its own two
 THIRD = [("D1", "FLE coordinated-3", "FLE coordinated"),
          ("D2", "FLE coordinated-3", "MADDPG, broadcast OU + out_init")]
-FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD}
+# configs/coordinated_poison.yaml's family, Holm over its own two, of joint captures per training
+# episode over the last third (its returns count different rewards, so they are not compared)
+POISON = [("E1", "MADDPG, broadcast OU + out_init, no poison penalty", "MADDPG, broadcast OU + out_init"),
+          ("E2", "FLE coordinated, no poison penalty", "FLE coordinated")]
+FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON}
+# what a family compares (default: the final evaluation)
+FAMILY_METRIC = {"poison_family": "captures_last"}
 FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
                  "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
                  "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
-                                "two)"}
+                                "two)",
+                 "poison_family": "The poison test's comparisons (configs/coordinated_poison.yaml; joint captures per "
+                                  "training episode over the last third; a Holm family of two)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
-SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"]}
+SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
 
 
 def arm_of(config: dict) -> str | None:
     """The one arm whose settings ``config`` holds (None: a run of no arm)."""
-    found = [label for label, want in ARMS.items() if all(config.get(k, UNSET.get(k)) == v for k, v in want.items())]
+    found = [label for label, want in ARMS.items()
+             if all(config.get(k, UNSET.get(k)) == v for k, v in {"env_settings": {}, **want}.items())]
     if len(found) > 1:
         raise SystemExit(f"error: a run's config matches the arms {found}: make their settings tell them apart")
     return found[0] if found else None
@@ -207,18 +222,19 @@ def main() -> int:
     last = args.window or steps // 3
     spec = args.spec or f"configs/{'coordinated_turnplate' if env == 'turnplate' else 'coordinated'}.yaml"
 
-    rows, finals = [], {}
+    rows, finals, lasts = [], {}, {}
     for label, rs in arms.items():
         if not rs:
             continue
         first, final = first_and_final(rs, "eval/return_mean")
         finals[label] = final
+        lasts[label] = [mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]
         row = {"arm": label, "seeds": len(rs), "first": mean_se(first), "final": mean_se(final),
                "above_first_p": welch_above(final, first),
                "final_eval_captures": mean_se([final_value(r, f"eval/{args.stat}", "metrics") for r in rs]),
                "captures_all": mean_se([mean_between(r, f"train/{args.stat}", 0, steps) for r in rs]),
                "captures_first": mean_se([mean_between(r, f"train/{args.stat}", 0, last) for r in rs]),
-               "captures_last": mean_se([mean_between(r, f"train/{args.stat}", steps - last, steps) for r in rs]),
+               "captures_last": mean_se(lasts[label]),
                "action_std": mean_se([mean_between(r, "explore/action_std", 0, steps) for r in rs]),
                "corr": mean_se([mean_between(r, "explore/corr", 0, steps) for r in rs]),
                "corr_last": mean_se([mean_between(r, "explore/corr", steps - last, steps) for r in rs]),
@@ -231,8 +247,11 @@ def main() -> int:
         rows.append(row)
 
     # each spec's families of planned comparisons, each Holm-corrected over its own members
-    families = {name: [(n, a, b, compare(finals[a], finals[b])) for n, a, b in FAMILIES[name]
-                       if a in finals and b in finals] for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES)}
+    metric = {"final": finals, "captures_last": lasts}
+    families = {name: [(n, a, b, compare(values[a], values[b])) for n, a, b in FAMILIES[name]
+                       if a in values and b in values]
+                for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES)
+                for values in [metric[FAMILY_METRIC.get(name, "final")]]}
     for family in families.values():
         adjust([c for *_, c in family])
 
@@ -256,9 +275,10 @@ def main() -> int:
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
                      f"{fmt(*r['eval_last'])} |")
-    def test_rows(family):
+    def test_rows(key, family):
+        values = metric[FAMILY_METRIC.get(key, "final")]
         for name, a, b, c in family:
-            diff = np.mean(finals[a]) - np.mean(finals[b])
+            diff = np.mean(values[a]) - np.mean(values[b])
             yield (f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
                    f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
 
@@ -266,13 +286,13 @@ def main() -> int:
         if family:
             lines += ["", f"## {FAMILY_TITLES[key]}", "",
                       "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(family)]
+                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(key, family)]
     if args.window:
         lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,
-        "finals": finals, **{key: [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in family]
+        "finals": finals, "captures_last": lasts, **{key: [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in family]
                              for key, family in families.items()}},
         indent=1, default=float) + "\n")
 

@@ -489,16 +489,22 @@ def test_coordinated_summary_tells_every_arm_apart():
             "FLE, fle's defaults (mi_coef 1)": ("fle", {"mi_coef": 1.0}),
             "FLE coordinated": ("fle", coordinated),
             "FLE coordinated-2": ("fle", {**coordinated, "mi_coef": 0.0, "preact_l2": 0.001}),
-            "FLE coordinated-3": ("fle", {**coordinated, "mi_reads": "team_mean", "preact_l2": 0.001})}
+            "FLE coordinated-3": ("fle", {**coordinated, "mi_reads": "team_mean", "preact_l2": 0.001}),
+            # an env setting tells an arm apart: configs/coordinated_poison.yaml's
+            "MADDPG, broadcast OU + out_init, no poison penalty": ("maddpg", {"ou_corr": 1.0, "out_init": 0.003,
+                                                                              "env.poison_reward": 0.0}),
+            "FLE coordinated, no poison penalty": ("fle", {**coordinated, "env.poison_reward": 0.0})}
     assert set(arms) == set(summary.ARMS)
     for label, (algo, sets) in arms.items():
         cfg = to_dict(make_config({"algo": algo, "recipe": "text", "env": "waterworld", "agents": 5}, sets))
         assert summary.arm_of(cfg) == label
+    cfg = to_dict(make_config({"algo": "fle", "recipe": "text", "env": "waterworld", "agents": 5},
+                              arms["FLE coordinated-3"][1]))
     del cfg["mi_reads"]  # a config written before the setting existed: joint
     assert summary.arm_of(cfg) is None
     for sets in ({"mi_coef": 1.0, "mi_reads": "team_mean"}, {"mi_coef": 1.0, "latent_corr": 0.85},
-                 {"preact_l2": 0.001}):
-        assert summary.arm_of(to_dict(make_config({"algo": "fle", "recipe": "text"}, sets))) is None
+                 {"preact_l2": 0.001}, {"env.poison_reward": -2.0}, {**coordinated, "env.n_poison": 3}):
+        assert summary.arm_of(to_dict(make_config({"algo": "fle", "recipe": "text", "env": "waterworld"}, sets))) is None
 
 
 def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path):

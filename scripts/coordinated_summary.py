@@ -53,7 +53,9 @@ ARMS = {
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
-# an arm that names no env settings is of the env's defaults: a run that changes one is not of it
+# the env settings some arm names: an arm that leaves one out holds it at the env's default, so a
+# run that changes it is not of that arm (other env settings, say a shorter episode, do not count)
+ARM_ENV_KEYS = sorted({k for want in ARMS.values() for k in want.get("env_settings", {})})
 # the planned comparisons, one Holm family: (name, arm a, arm b)
 PLANNED = [("C1", "FLE coordinated", "MADDPG (independent OU)"),
            ("C2", "FLE coordinated", "MADDPG, broadcast OU + out_init"),
@@ -86,8 +88,10 @@ DEFAULT_FAMILIES = ["tests", "second_family"]
 
 def arm_of(config: dict) -> str | None:
     """The one arm whose settings ``config`` holds (None: a run of no arm)."""
+    env = {k: v for k, v in (config.get("env_settings") or {}).items() if k in ARM_ENV_KEYS}
     found = [label for label, want in ARMS.items()
-             if all(config.get(k, UNSET.get(k)) == v for k, v in {"env_settings": {}, **want}.items())]
+             if env == want.get("env_settings", {})
+             and all(config.get(k, UNSET.get(k)) == v for k, v in want.items() if k != "env_settings")]
     if len(found) > 1:
         raise SystemExit(f"error: a run's config matches the arms {found}: make their settings tell them apart")
     return found[0] if found else None

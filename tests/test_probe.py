@@ -503,8 +503,11 @@ def test_coordinated_summary_tells_every_arm_apart():
     del cfg["mi_reads"]  # a config written before the setting existed: joint
     assert summary.arm_of(cfg) is None
     for sets in ({"mi_coef": 1.0, "mi_reads": "team_mean"}, {"mi_coef": 1.0, "latent_corr": 0.85},
-                 {"preact_l2": 0.001}, {"env.poison_reward": -2.0}, {**coordinated, "env.n_poison": 3}):
+                 {"preact_l2": 0.001}, {"env.poison_reward": -2.0}):
         assert summary.arm_of(to_dict(make_config({"algo": "fle", "recipe": "text", "env": "waterworld"}, sets))) is None
+    # an env setting no arm names does not move a run out of its arm
+    shorter = make_config({"algo": "fle", "recipe": "text", "env": "waterworld"}, {**coordinated, "env.max_steps": 30})
+    assert summary.arm_of(to_dict(shorter)) == "FLE coordinated"
 
 
 def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path):

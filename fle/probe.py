@@ -66,23 +66,29 @@ class PerturbationStats:
         self.s2 += d * d
         self.cross += d[:, :, None, :] * d[:, None, :, :]
 
+    def _n(self) -> np.ndarray:
+        """``[n_envs, 1, 1]``: the steps summed, at least 1 (a copy that never ran divides by 1)."""
+        return np.maximum(self.count, 1)[:, None, None]
+
+    def mean(self) -> np.ndarray:
+        """``[n_envs, N, A]``: each copy's mean addition per agent and action component."""
+        return self.s1 / self._n()
+
     def action_std(self) -> np.ndarray:
         """``[n_envs]``"""
-        n = np.maximum(self.count, 1)[:, None, None]
-        var = self.s2 / n - (self.s1 / n) ** 2
+        var = self.s2 / self._n() - self.mean() ** 2
         return np.sqrt(np.maximum(var, 0.0)).mean((1, 2))
 
     def mean_gap(self) -> np.ndarray:
         """``[n_envs]``: the Euclidean distance of each agent's episode-mean addition from the
         team's mean, averaged over agents: what a correlation, blind to constant offsets, does not see."""
-        m = self.s1 / np.maximum(self.count, 1)[:, None, None]                 # [n_envs, N, A]
+        m = self.mean()
         return np.linalg.norm(m - m.mean(1, keepdims=True), axis=2).mean(1)
 
     def cov(self) -> np.ndarray:
         """``[n_envs, N, N, A]``: each copy's covariance of the agents' additions, per action component."""
-        n = np.maximum(self.count, 1)
-        m = self.s1 / n[:, None, None]                                          # [n_envs, N, A]
-        return self.cross / n[:, None, None, None] - m[:, :, None, :] * m[:, None, :, :]
+        m = self.mean()
+        return self.cross / self._n()[..., None] - m[:, :, None, :] * m[:, None, :, :]
 
     def corr(self) -> np.ndarray:
         """``[n_envs]``, NaN for one agent or where no two agents' additions vary."""

@@ -251,11 +251,14 @@ def main() -> int:
         rows.append(row)
 
     # each spec's families of planned comparisons, each Holm-corrected over its own members
-    metric = {"final": finals, "captures_last": lasts}
-    families = {name: [(n, a, b, compare(values[a], values[b])) for n, a, b in FAMILIES[name]
-                       if a in values and b in values]
-                for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES)
-                for values in [metric[FAMILY_METRIC.get(name, "final")]]}
+    def compared(name: str) -> dict[str, list[float]]:  # per arm, the per-seed values family ``name`` compares
+        return {"final": finals, "captures_last": lasts}[FAMILY_METRIC.get(name, "final")]
+
+    families = {}
+    for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES):
+        values = compared(name)
+        families[name] = [(n, a, b, compare(values[a], values[b])) for n, a, b in FAMILIES[name]
+                          if a in values and b in values]
     for family in families.values():
         adjust([c for *_, c in family])
 
@@ -280,7 +283,7 @@ def main() -> int:
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
                      f"{fmt(*r['eval_last'])} |")
     def test_rows(key, family):
-        values = metric[FAMILY_METRIC.get(key, "final")]
+        values = compared(key)
         for name, a, b, c in family:
             diff = np.mean(values[a]) - np.mean(values[b])
             yield (f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "

@@ -885,3 +885,22 @@ def test_same_runs_ignores_the_clock_and_finds_the_first_difference(tmp_path, ca
     assert same_runs.main([a, b, "--points", "point"]) == 0
     assert same_runs.main([a, str(tmp_path / "none")]) == 2
     assert "B_DIR" in capsys.readouterr().err
+
+
+def test_same_runs_shared_columns_compares_what_both_files_log(tmp_path, capsys):
+    # a rerun at a later commit logs a new column (train/spread): by default the files differ,
+    # with --shared-columns the common columns decide and the new one is named
+    same_runs = script("same_runs")
+    old = "env_steps,wall_s,train/captures\n1000,1.0,0.5\n2000,2.0,0.25\n"
+    new = "env_steps,wall_s,train/captures,train/spread\n1000,3.0,0.5,0.4\n2000,4.0,{}\n"
+    for side, text in (("a", new.format("0.25,0.41")), ("b", old), ("c", new.format("0.3,0.41"))):
+        run = tmp_path / side / "point" / "maddpg" / "s0"
+        run.mkdir(parents=True)
+        (run / "metrics.csv").write_text(text)
+    a, b, c = (str(tmp_path / x) for x in "abc")
+    assert same_runs.main([a, b]) == 1
+    assert "columns differ (4 against 3)" in capsys.readouterr().out
+    assert same_runs.main([a, b, "--shared-columns"]) == 0
+    assert "identical (left out, in one file only: train/spread)" in capsys.readouterr().out
+    assert same_runs.main([c, b, "--shared-columns"]) == 1
+    assert "row 2 (env_steps 2000), train/captures: 0.3 against 0.25" in capsys.readouterr().out

@@ -904,3 +904,24 @@ def test_same_runs_shared_columns_compares_what_both_files_log(tmp_path, capsys)
     assert "identical (left out, in one file only: train/spread)" in capsys.readouterr().out
     assert same_runs.main([c, b, "--shared-columns"]) == 1
     assert "row 2 (env_steps 2000), train/captures: 0.3 against 0.25" in capsys.readouterr().out
+
+
+def test_compare_revisions_times_both_waterworlds_in_alternating_slices(monkeypatch):
+    # scripts/compare_revisions.py --waterworld: each side steps its own env copy on the same actions,
+    # 20 slices each in the process's CPU time; a side whose step fails or is never timed shows here
+    compare = script("compare_revisions")
+    import fle.envs.waterworld as ww
+
+    calls = {"rev": 0}
+
+    class Counting:  # a stand-in for the exported revision's module, counting its env's steps
+        PAPER, WaterworldSettings = ww.PAPER, ww.WaterworldSettings
+
+        class WaterworldVec(ww.WaterworldVec):
+            def step(self, actions):
+                calls["rev"] += 1
+                return super().step(actions)
+
+    rates = compare.env_rates(ww, Counting, 2, 0.2, n_envs=2)
+    assert set(rates) == {"this", "rev"} and all(len(r["slices"]) == 20 for r in rates.values())
+    assert calls["rev"] >= 20 + 3 and all(r["best"] > 0 for r in rates.values())

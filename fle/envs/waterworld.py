@@ -245,19 +245,23 @@ class WaterworldVec(VecEnv):
         food_n = n_touching[self._food]
         caught = food_n >= self.n_coop if s.capture_rule == "at_least" else food_n == self.n_coop
         hit = n_touching[self._poison] == 1
+        solo = food_n == 1
         value = np.empty(n_touching.shape, np.float32)
-        value[self._food] = s.food_reward * caught + s.encounter_reward * (food_n == 1)
+        value[self._food] = s.food_reward * caught + s.encounter_reward * solo
         value[self._poison] = s.poison_reward * hit
         reward += np.einsum("jib,jb->ib", touch, value, dtype=np.float32)
         if s.reward == "global":
             reward[:] = reward.sum(axis=0)
         self.captures += caught.sum(axis=0)
         self.poison_hits += hit.sum(axis=0)
-        self.solo_touches += (food_n == 1).sum(axis=0)
+        self.solo_touches += solo.sum(axis=0)
         if len(food_n):
             self.crowd_sum += food_n.max(axis=0)
-        rel = x[:, p] - x[:, p].mean(axis=1, keepdims=True)  # pursuers' positions this step, as touched
-        self.spread_sum += np.sqrt(np.einsum("cib,cib->ib", rel, rel)).mean(axis=0)
+        # the pursuers' positions this step, as touched (a view: p is a slice); written out rather
+        # than as mean() and einsum(), which cost three times as much on 8 copies and give the same bits
+        xp = x[:, p]
+        rel = xp - xp.sum(axis=1, keepdims=True) / np.float32(self.n_agents)
+        self.spread_sum += np.sqrt(rel[0] * rel[0] + rel[1] * rel[1]).sum(axis=0) / np.float32(self.n_agents)
         # 7. caught food and hit poison respawn at a uniform position with a fresh velocity
         respawn = np.concatenate([caught, hit])
         if respawn.any():

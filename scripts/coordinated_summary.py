@@ -152,13 +152,14 @@ def after_training(arms: dict, episodes: int, steps: int, agents: int, out: Path
 
 
 WINDOW_COLUMNS = (("eval/return_mean", "evaluations"), ("train/{stat}", "{stat} / training episode"),
-                  ("explore/action_std", "std"), ("explore/corr", "corr"))
+                  ("explore/action_std", "std"), ("explore/corr", "corr"), ("train/spread", "spread"))
 
 
 def by_window(arms: dict, steps: int, window: int, stat: str) -> list[str]:
     """Descriptive: per arm and per window of ``window`` env steps, the mean over the window's
     rows of each column, then mean ± s.e. over seeds (how the arms change along the run)."""
     cols = [(c.format(stat=stat), name.format(stat=stat)) for c, name in WINDOW_COLUMNS]
+    cols = [(c, name) for c, name in cols if logged(arms, c, steps)]  # train/spread: Waterworld, since 91415b4
     lines = [f"## Along the run, per {window:,} steps (descriptive)", "",
              "| arm | steps | " + " | ".join(name for _, name in cols) + " |", "| --- | --- |" + " --- |" * len(cols)]
     for label, rs in arms.items():
@@ -168,6 +169,11 @@ def by_window(arms: dict, steps: int, window: int, stat: str) -> list[str]:
                          digits=1 if c == "eval/return_mean" else 3) for c, _ in cols]
             lines.append(f"| {label} | {lo:,}-{lo + window:,} | " + " | ".join(cells) + " |")
     return lines
+
+
+def logged(arms: dict, column: str, steps: int) -> bool:
+    """Whether any run of any arm logged ``column`` (a statistic newer than some runs)."""
+    return any(not math.isnan(mean_between(r, column, 0, steps)) for rs in arms.values() for r in rs)
 
 
 def kept(run, name: str) -> dict | None:
@@ -197,6 +203,8 @@ def main() -> int:
     ap.add_argument("--agents", type=int, help="only the runs of this team size (a sweep holding several)")
     ap.add_argument("--window", type=int, help="captures over the first and the last WINDOW env steps "
                                                "(configs/coordinated_long.yaml: 100000); default: the last third")
+    ap.add_argument("--along", type=int, metavar="STEPS", help="the descriptive table along the run in windows "
+                                                               "of STEPS env steps (default: --window's)")
     ap.add_argument("--spec", help="the spec the runs came from, named in the summary (default: "
                                    "configs/coordinated.yaml, or coordinated_turnplate.yaml for Turnplate)")
     ap.add_argument("--steps", type=int, help="only the runs trained to this budget (a sweep in the middle of a "
@@ -242,6 +250,8 @@ def main() -> int:
                "action_std": mean_se([mean_between(r, "explore/action_std", 0, steps) for r in rs]),
                "corr": mean_se([mean_between(r, "explore/corr", 0, steps) for r in rs]),
                "corr_last": mean_se([mean_between(r, "explore/corr", steps - last, steps) for r in rs]),
+               # descriptive (configs/coordinated_poison.yaml): the team's spread while training
+               "spread_last": mean_se([mean_between(r, "train/spread", steps - last, steps) for r in rs]),
                # descriptive, not a planned metric: one evaluation of 10 episodes swings by tens
                # between neighbouring evaluations, the mean over the window less so
                "eval_last": mean_se([mean_between(r, "eval/return_mean", steps - last, steps) for r in rs])}
@@ -262,6 +272,7 @@ def main() -> int:
     for family in families.values():
         adjust([c for *_, c in family])
 
+    spread = logged(arms, "train/spread", steps)
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
              f"`python scripts/coordinated_summary.py {' '.join(sys.argv[1:])}` from the runs of "
              f"`{spec}`; measured on {cpu_model()} (the summary; the runs' own machine is in "
@@ -272,16 +283,19 @@ def main() -> int:
              "(explore/action_std, explore/corr), over the run and (corr) its last rows; `eval@seed`: `fle eval` of "
              f"the final checkpoint at seed {args.eval_seed}, the same episodes for every arm (FLE sampled; "
              f"`z_g = mu` beside it); `evals (last)`: the mean of the evaluations over the last {last:,} steps "
-             "(descriptive, outside the planned tests).", "",
+             "(descriptive, outside the planned tests)"
+             + (f"; `spread (last)`: train/spread, the pursuers' mean distance from their centroid, over the last "
+                f"{last:,} steps (descriptive)" if spread else "") + ".", "",
              "| arm | seeds | first | final | p above first | eval captures | captures (run) | captures (first) | captures (last) "
-             "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu | evals (last) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| std | corr | corr (last) | eval@seed | eval@seed, z_g = mu | evals (last) |" + (" spread (last) |" if spread else ""),
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"
+             + (" --- |" if spread else "")]
     for r in rows:
         lines.append(f"| {r['arm']} | {r['seeds']} | {fmt(*r['first'])} | {fmt(*r['final'])} | "
                      f"{fmt_p(r['above_first_p'])} | {fmt(*r['final_eval_captures'])} | {fmt(*r['captures_all'])} | "
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
-                     f"{fmt(*r['eval_last'])} |")
+                     f"{fmt(*r['eval_last'])} |" + (f" {fmt(*r['spread_last'], digits=3)} |" if spread else ""))
     def test_rows(key, family):
         values = compared(key)
         for name, a, b, c in family:
@@ -294,8 +308,8 @@ def main() -> int:
             lines += ["", f"## {FAMILY_TITLES[key]}", "",
                       "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
                       "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(key, family)]
-    if args.window:
-        lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.window, args.stat)]
+    if args.along or args.window:
+        lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.along or args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,

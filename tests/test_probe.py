@@ -537,6 +537,27 @@ def test_coordinated_summary_evaluates_again_a_run_extended_by_a_stage(tmp_path)
     assert summary.probe_final(read(), episodes=2)["env_steps"] == 80  # the probe of the earlier one redone
 
 
+def test_coordinated_summary_shows_the_team_spread_only_where_it_was_logged(tmp_path):
+    # configs/coordinated_poison.yaml's descriptive train/spread: Waterworld logs it, Turnplate (and
+    # runs older than the statistic) do not, and their tables keep the columns they had
+    from conftest import TINY
+    from test_report import script
+
+    from fle.analysis.runs import find_runs
+
+    summary = script("coordinated_summary")
+    for env in ("waterworld", "turnplate"):
+        assert main(["train", "--env", env, "--agents", "2", "--algo", "maddpg", "--steps", "60", "--out",
+                     str(tmp_path / env), "--no-progress", *TINY, "--set", "env.max_steps=20"]) == 0
+    ww, tp = (find_runs([str(tmp_path / env)])[0][0] for env in ("waterworld", "turnplate"))
+    assert summary.logged({"a": [ww]}, "train/spread", 60) and not summary.logged({"a": [tp]}, "train/spread", 60)
+    assert summary.logged({"a": [tp], "b": [ww]}, "train/spread", 60)
+    header = [line for line in summary.by_window({"a": [ww]}, 60, 30, "captures") if line.startswith("| arm")]
+    assert header[0].endswith("| corr | spread |")
+    header = [line for line in summary.by_window({"a": [tp]}, 60, 30, "turned") if line.startswith("| arm")]
+    assert header[0].endswith("| corr |")
+
+
 def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(trained_run, tmp_path, capsys):
     # read_trained checks the config and the checkpoint's presence; the checkpoint is read when first
     # needed, so that the readers' own checks of their options come first (here the file is garbage:

@@ -16,7 +16,10 @@ passes, ...), the team's return, and what the exploration looks like in action s
   counted (a shared push can be drowned by agent-specific actions);
 - ``act_gap``: the agents' mean distance of their episode-mean action from the team's mean
   action. A correlation subtracts each agent's mean, so agents that fluctuate together while
-  each holds its own course show a high ``act_corr`` and a large ``act_gap``.
+  each holds its own course show a high ``act_corr`` and a large ``act_gap``;
+- ``act_sat``: the share of the policy's own action components (before exploration) at the edge
+  of the box, ``|a_policy| > 0.99``: a trained deterministic policy pinned to its bounds drives
+  each agent to a wall or a corner whatever the exploration adds.
 
 Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
 ``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
@@ -47,6 +50,7 @@ from fle.fields import ArgParser, ConfigError, bounded, parse_sets
 from fle.training import Trained, make_config, make_env, make_learner, read_trained, resolve_device, seed_everything
 
 SCHEMES = ("ou", "algo", "none")
+SATURATED = 0.99  # |a_policy| beyond which a tanh output counts as at the box's edge (tanh' < 0.02)
 
 
 class PerturbationStats:
@@ -162,6 +166,7 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
     stats = PerturbationStats(episodes, env.n_agents, env.act_dim)
     taken = PerturbationStats(episodes, env.n_agents, env.act_dim)  # the whole action, as the env clips it
     ep_return = np.zeros(episodes)
+    saturated = np.zeros(episodes)  # summed over steps: the share of the policy's components at the box
     task = {k: np.zeros(episodes) for k in env.episode_stat_names}
     finished = np.zeros(episodes, bool)
     obs = env.reset(seed=seed)
@@ -170,6 +175,7 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
         live = ~finished
         stats.add(np.asarray(act) - np.asarray(base), live)
         taken.add(np.clip(act, -1.0, 1.0), live)
+        saturated += np.where(live, (np.abs(np.asarray(base)) > SATURATED).mean((1, 2)), 0.0)
         res = env.step(np.ascontiguousarray(act, np.float32))
         ep_return += np.where(live, res.reward.sum(1), 0.0)
         done = (res.terminated | res.truncated) & live
@@ -183,7 +189,8 @@ def rollout(env, explore, episodes: int, seed: int) -> list[dict]:
     return [{"episode": e, "steps": int(stats.count[e]), "return": float(ep_return[e]),
              **{k: float(v[e]) for k, v in task.items()},
              "action_std": float(std[e]), "corr": float(corr[e]),
-             "act_std": float(act_std[e]), "act_corr": float(act_corr[e]), "act_gap": float(act_gap[e])}
+             "act_std": float(act_std[e]), "act_corr": float(act_corr[e]), "act_gap": float(act_gap[e]),
+             "act_sat": float(saturated[e] / max(stats.count[e], 1))}
             for e in range(episodes)]
 
 

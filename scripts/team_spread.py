@@ -12,7 +12,8 @@ independent OU and with broadcast OU on the same env and team. Per probe: joint 
 `food_crowd` (the most pursuers on any one food, averaged over steps: a joint capture needs all
 N), `spread` (the pursuers' mean distance from their centroid), `solo_touches`, poison hits, the
 perturbations' cross-agent correlation (`corr`), that of the whole action taken (`act_corr`) and
-the agents' distance of their episode-mean action from the team's (`act_gap`).
+the agents' distance of their episode-mean action from the team's (`act_gap`), and the share of the
+policy's own action components at the box's edge (`act_sat`).
 Writes ``team_spread.md`` and ``team_spread.json`` (every probe's summary, per run).
 
 The question it answers: when a design stops making joint captures, is it because its exploration
@@ -42,7 +43,7 @@ from fle.probe import probe  # noqa: E402
 from fle.system import cpu_model  # noqa: E402
 from fle.training import read_trained  # noqa: E402
 
-COLUMNS = ("captures", "food_crowd", "spread", "solo_touches", "poison_hits", "corr", "act_corr", "act_gap")
+COLUMNS = ("captures", "food_crowd", "spread", "solo_touches", "poison_hits", "corr", "act_corr", "act_gap", "act_sat")
 PHASES = (("after", "own exploration"), ("policy", "no exploration"))
 
 
@@ -118,7 +119,8 @@ def main(argv: list[str] | None = None) -> int:
              "distance from their centroid (the square is 1 x 1); `corr`: the perturbations' cross-agent "
              "correlation (none without exploration); `act_corr`: that of the whole action taken, policy and exploration; "
              "`act_gap`: the agents' mean distance of their episode-mean action from the team's (0 when "
-             "every agent holds the team's course).", "",
+             "every agent holds the team's course); `act_sat`: the share of the policy's own action components "
+             "at the box's edge, |a| > 0.99.", "",
              "| arm | probe | seeds | " + " | ".join(COLUMNS) + " |", "| --- | --- | --- |" + " --- |" * len(COLUMNS)]
     for name, s in ref.items():
         lines.append(f"| {name} | step 0 | – | " + " | ".join(fmt(*s[c], digits=3) for c in COLUMNS) + " |")

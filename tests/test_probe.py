@@ -84,10 +84,26 @@ def test_probe_statistics_are_those_of_the_actions_the_env_received(monkeypatch,
         assert row["act_gap"] == pytest.approx(np.linalg.norm(means - means.mean(0), axis=1).mean(), rel=1e-6)
         if rho == 1.0:
             assert row["act_gap"] == pytest.approx(0.0, abs=1e-9)  # one process: one course
+        assert row["act_sat"] == 0  # a zero policy is never at the box, whatever the noise
     corr = result["summary"]["corr"][0]
     if rho == 1.0:
         assert corr == pytest.approx(1.0)
     assert abs(corr - rho) < 0.25  # short episodes: the sample correlation wanders
+
+
+def test_probe_counts_the_policys_own_saturated_components(monkeypatch):
+    # act_sat reads the policy's action, not the action taken: a policy at +1 on the first action
+    # component of every agent and 0.5 on the others is saturated on 1/A of its components
+    env = ScriptedEnv()
+    base = np.full((E, NA, A), 0.5, np.float32)
+    base[:, :, 0] = 1.0
+    noise = np.random.default_rng(0)
+
+    def explore(obs):
+        return np.clip(base + 0.3 * noise.standard_normal(base.shape), -1, 1).astype(np.float32), base
+
+    for row in probe_mod.rollout(env, explore, E, seed=0):
+        assert row["act_sat"] == pytest.approx(1 / A)
 
 
 def test_probe_without_exploration_adds_nothing(monkeypatch):

@@ -32,10 +32,10 @@ from fle.system import cpu_model
 COORDINATED = {"latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003, "mi_coef": 1.0}
 # label -> what a run's config must hold (the spec's arms, in its order)
 ARMS = {
-    "MADDPG (independent OU)": {"algo": "maddpg", "ou_corr": 0.0, "out_init": None},
-    "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None},
-    "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003},
-    "PS-DDPG": {"algo": "ps_ddpg"},
+    "MADDPG (independent OU)": {"algo": "maddpg", "ou_corr": 0.0, "out_init": None, "preact_l2": 0.0},
+    "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None, "preact_l2": 0.0},
+    "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
+    "PS-DDPG": {"algo": "ps_ddpg", "preact_l2": 0.0},
     "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "out_init": None,
                            "preact_l2": 0.0},
     "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0, "latent_corr": 0.0,
@@ -47,9 +47,12 @@ ARMS = {
     "FLE coordinated-3": {"algo": "fle", **COORDINATED, "mi_reads": "team_mean", "preact_l2": 0.001},
     # configs/coordinated_poison.yaml's: two arms above with the poison penalty set to 0
     "MADDPG, broadcast OU + out_init, no poison penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
-                                                           "env_settings": {"poison_reward": 0.0}},
+                                                           "preact_l2": 0.0, "env_settings": {"poison_reward": 0.0}},
     "FLE coordinated, no poison penalty": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint",
                                            "env_settings": {"poison_reward": 0.0}},
+    # configs/coordinated_saturation.yaml's: the broadcast arm with the first author's pre-tanh penalty
+    "MADDPG, broadcast OU + out_init, pre-tanh penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
+                                                          "preact_l2": 0.001},
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
@@ -71,19 +74,31 @@ THIRD = [("D1", "FLE coordinated-3", "FLE coordinated"),
 # episode over the last third (its returns count different rewards, so they are not compared)
 POISON = [("E1", "MADDPG, broadcast OU + out_init, no poison penalty", "MADDPG, broadcast OU + out_init"),
           ("E2", "FLE coordinated, no poison penalty", "FLE coordinated")]
-FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON}
+# configs/coordinated_saturation.yaml's one comparison, of the same metric as the poison test's
+SATURATION = [("S1", "MADDPG, broadcast OU + out_init, pre-tanh penalty", "MADDPG, broadcast OU + out_init")]
+FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
+            "saturation_family": SATURATION}
 # what a family compares (default: the final evaluation)
-FAMILY_METRIC = {"poison_family": "captures_last"}
+FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last"}
 FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
                  "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
                  "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
                                 "two)",
                  "poison_family": "The poison test's comparisons (configs/coordinated_poison.yaml; joint captures per "
-                                  "training episode over the last third; a Holm family of two)"}
+                                  "training episode over the last third; a Holm family of two)",
+                 "saturation_family": "The saturation test's comparison (configs/coordinated_saturation.yaml; joint "
+                                      "captures per training episode over the last third; one test, no correction)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
-SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"]}
+SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],
+                 "coordinated_saturation.yaml": ["saturation_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
+
+
+def fail(message: str) -> None:
+    """One line on stderr and exit 2: the runs given cannot be read out as asked."""
+    print(f"coordinated_summary: {message}", file=sys.stderr)
+    raise SystemExit(2)
 
 
 def arm_of(config: dict) -> str | None:
@@ -93,7 +108,7 @@ def arm_of(config: dict) -> str | None:
              if env == want.get("env_settings", {})
              and all(config.get(k, UNSET.get(k)) == v for k, v in want.items() if k != "env_settings")]
     if len(found) > 1:
-        raise SystemExit(f"error: a run's config matches the arms {found}: make their settings tell them apart")
+        fail(f"a run's config matches the arms {found}: make their settings tell them apart")
     return found[0] if found else None
 
 
@@ -109,7 +124,7 @@ def evaluate_final(run, seed: int, episodes: int) -> None:
         if mode:
             argv += ["--latent", mode]
         if fle_main(argv) != 0:
-            raise SystemExit(f"error: fle eval failed on {run.path}")
+            fail(f"fle eval failed on {run.path}")
         shutil.move(run.path / "eval.json", run.path / name)
 
 
@@ -126,7 +141,7 @@ def probe_final(run, episodes: int) -> dict:
     path = run.path / "probe_after.json"
     if fle_main(["probe", "--run", str(run.path), "--episodes", str(episodes), "--summary-only",
                  "--json", str(path)]) != 0:
-        raise SystemExit(f"error: fle probe failed on {run.path}")
+        fail(f"fle probe failed on {run.path}")
     return json.loads(path.read_text())
 
 
@@ -194,7 +209,8 @@ def eval_file(run, name: str) -> float:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("sweep", help="the sweep folder (or its committed copy)")
+    ap.add_argument("sweep", nargs="+", help="the sweep folder (or its committed copy); several: their runs "
+                                             "together (an arm's committed reference beside new runs)")
     ap.add_argument("--out", required=True)
     ap.add_argument("--evaluate", action="store_true", help="run fle eval on every final checkpoint first")
     ap.add_argument("--eval-seed", type=int, default=777)
@@ -214,12 +230,17 @@ def main() -> int:
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    runs, _ = find_runs([args.sweep])
+    runs, _ = find_runs(args.sweep)
     arms: dict[str, list] = {a: [] for a in ARMS}
+    seen: dict[tuple, Path] = {}
     for r in runs:
         label = arm_of(r.config)
         if label is not None and r.complete and args.agents in (None, r.config["agents"]) and \
                 args.steps in (None, r.config["steps"]):
+            key = (label, r.config["env"], r.config["agents"], r.config["steps"], r.config["seed"])
+            if key in seen:  # several folders given: one of them holds a copy of the other's run
+                fail(f"two runs of '{label}' seed {r.config['seed']}: {seen[key]} and {r.path}")
+            seen[key] = r.path
             arms[label].append(r)
     if args.evaluate:
         for rs in arms.values():
@@ -227,7 +248,7 @@ def main() -> int:
                 evaluate_final(r, args.eval_seed, args.eval_episodes)
     settings = {(r.config["env"], r.config["agents"], r.config["steps"]) for rs in arms.values() for r in rs}
     if len(settings) != 1:
-        raise SystemExit(f"error: expected the runs of one setting and budget, found {sorted(settings)}")
+        fail(f"expected the runs of one setting and budget, found {sorted(settings)}")
     env, agents, steps = settings.pop()
     # the spec's "last 20,000 steps" of 60,000 (10,000 of Turnplate's 30,000); the long spec's
     # windows are issue 28's, the first and the last 100,000

@@ -3,6 +3,7 @@
 import json
 import math
 import shutil
+import sys
 
 import numpy as np
 import pytest
@@ -509,7 +510,10 @@ def test_coordinated_summary_tells_every_arm_apart():
             # an env setting tells an arm apart: configs/coordinated_poison.yaml's
             "MADDPG, broadcast OU + out_init, no poison penalty": ("maddpg", {"ou_corr": 1.0, "out_init": 0.003,
                                                                               "env.poison_reward": 0.0}),
-            "FLE coordinated, no poison penalty": ("fle", {**coordinated, "env.poison_reward": 0.0})}
+            "FLE coordinated, no poison penalty": ("fle", {**coordinated, "env.poison_reward": 0.0}),
+            # configs/coordinated_saturation.yaml's: a MADDPG arm told apart by the pre-tanh penalty
+            "MADDPG, broadcast OU + out_init, pre-tanh penalty": ("maddpg", {"ou_corr": 1.0, "out_init": 0.003,
+                                                                            "preact_l2": 0.001})}
     assert set(arms) == set(summary.ARMS)
     for label, (algo, sets) in arms.items():
         cfg = to_dict(make_config({"algo": algo, "recipe": "text", "env": "waterworld", "agents": 5}, sets))
@@ -521,6 +525,9 @@ def test_coordinated_summary_tells_every_arm_apart():
     for sets in ({"mi_coef": 1.0, "mi_reads": "team_mean"}, {"mi_coef": 1.0, "latent_corr": 0.85},
                  {"preact_l2": 0.001}, {"env.poison_reward": -2.0}):
         assert summary.arm_of(to_dict(make_config({"algo": "fle", "recipe": "text", "env": "waterworld"}, sets))) is None
+    for algo, sets in (("maddpg", {"preact_l2": 0.001}), ("ps_ddpg", {"preact_l2": 0.001}),
+                       ("maddpg", {"ou_corr": 1.0, "preact_l2": 0.001})):
+        assert summary.arm_of(to_dict(make_config({"algo": algo, "recipe": "text", "env": "waterworld"}, sets))) is None
     # an env setting no arm names does not move a run out of its arm
     shorter = make_config({"algo": "fle", "recipe": "text", "env": "waterworld"}, {**coordinated, "env.max_steps": 30})
     assert summary.arm_of(to_dict(shorter)) == "FLE coordinated"
@@ -572,6 +579,36 @@ def test_coordinated_summary_shows_the_team_spread_only_where_it_was_logged(tmp_
     assert header[0].endswith("| corr | spread |")
     header = [line for line in summary.by_window({"a": [tp]}, 60, 30, "turned") if line.startswith("| arm")]
     assert header[0].endswith("| corr |")
+
+
+def test_coordinated_summary_reads_several_folders_but_not_one_run_twice(tmp_path, monkeypatch, capsys):
+    # a new arm's sweep beside its reference's committed runs: one table; a folder given twice (or
+    # a copy of the same run) would count its seeds twice, and is one line and exit 2 instead
+    from conftest import TINY
+    from test_report import script
+
+    summary = script("coordinated_summary")
+    for name, sets in (("ref", ["--set", "ou_corr=1", "--set", "out_init=0.003"]),
+                       ("new", ["--set", "ou_corr=1", "--set", "out_init=0.003", "--set", "preact_l2=0.001"])):
+        assert main(["train", "--env", "waterworld", "--agents", "2", "--algo", "maddpg", "--steps", "60", "--out",
+                     str(tmp_path / name / "p" / "s0"), "--no-progress", *TINY, *sets, "--set", "env.max_steps=20",
+                     "--set", "eval_every=60", "--set", "eval_episodes=1"]) == 0
+    argv = ["coordinated_summary.py", str(tmp_path / "new"), str(tmp_path / "ref"), "--out", str(tmp_path / "out"),
+            "--spec", "configs/coordinated_saturation.yaml"]
+    monkeypatch.setattr(sys, "argv", argv)
+    assert summary.main() == 0
+    data = json.loads((tmp_path / "out" / "comparisons.json").read_text())
+    assert {r["arm"] for r in data["arms"]} == {"MADDPG, broadcast OU + out_init",
+                                               "MADDPG, broadcast OU + out_init, pre-tanh penalty"}
+    assert [c["name"] for c in data["saturation_family"]] == ["S1"]
+    capsys.readouterr()
+    shutil.copytree(tmp_path / "ref", tmp_path / "copy")  # the reference's runs, copied beside the sweep
+    monkeypatch.setattr(sys, "argv", argv[:3] + [str(tmp_path / "copy")] + argv[3:])
+    with pytest.raises(SystemExit) as stop:
+        summary.main()
+    err = capsys.readouterr().err.strip()
+    assert stop.value.code == 2 and err.count("\n") == 0
+    assert "two runs of 'MADDPG, broadcast OU + out_init' seed 0" in err
 
 
 def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(trained_run, tmp_path, capsys):

@@ -662,3 +662,30 @@ def test_team_spread_probes_each_arm_at_step_0_and_each_run_with_and_without_its
     capsys.readouterr()
     assert spread.main([str(sweep), "--out", str(tmp_path / "x"), "--agents", "5"]) == 2
     assert "no run of any arm" in (err := capsys.readouterr().err) and err.count("\n") == 1
+
+
+def test_team_over_training_retrains_in_stages_and_probes_each_stop(tmp_path, capsys):
+    # scripts/team_over_training.py: a run's config trained again to each stop, its checkpoint probed
+    # with and without its exploration at every stop; bad stops and a used --out are one line, exit 2
+    from conftest import TINY
+    from test_report import script
+
+    src = tmp_path / "src"
+    assert main(["train", "--env", "waterworld", "--agents", "2", "--algo", "maddpg", "--steps", "60", "--out",
+                 str(src), "--no-progress", *TINY, "--set", "env.max_steps=20", "--set", "ou_corr=1"]) == 0
+    over = script("team_over_training")
+    out = tmp_path / "out"
+    assert over.main([str(src), "--out", str(out), "--stops", "20,40", "--episodes", "2"]) == 0
+    data = json.loads((out / "over_training.json").read_text())
+    assert [(p["env_steps"], p["probe"]) for p in data["probes"]] == [
+        (20, "own exploration"), (20, "policy alone"), (40, "own exploration"), (40, "policy alone")]
+    alone = [p for p in data["probes"] if p["probe"] == "policy alone"]
+    assert all(p["action_std"][0] == 0 for p in alone)  # nothing added to the policy's action
+    assert all(p["action_std"][0] > 0 for p in data["probes"] if p["probe"] == "own exploration")
+    assert json.loads((out / "run" / "run.json").read_text())["env_steps"] == 40
+    assert "ou_corr: 1.0" in (out / "config.yaml").read_text()
+    capsys.readouterr()
+    for bad in (["--stops", "40,20"], ["--stops", "x"], []):  # [] : --out exists with its run
+        assert over.main([str(src), "--out", str(out), *bad]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and err.startswith("team_over_training:")

@@ -2,10 +2,11 @@
 config, its policy probed alone (`fle probe --run --explore none`) at every stop (issue 28, after
 the poison test: the team's spread is already 0.33 in the first eight training episodes).
 
-    python scripts/team_over_training.py RUN_DIR --out DIR [--stops 1000,2000,4000,8000,16000] [--episodes 8] [--seed 0]
+    python scripts/team_over_training.py RUN_DIR --out DIR [--work RUN_OUT] [--stops 1000,2000,4000,8000,16000] [--episodes 8] [--seed 0]
 
 RUN_DIR is a run folder (its config.yaml is read; nothing in it is changed). The run is trained
-anew under DIR/run with that config, to each stop in turn by `fle train --resume` (the settings
+anew under RUN_OUT (default DIR/run; a results folder names one outside it, so that the
+checkpoints stay out of it) with that config, to each stop in turn by `fle train --resume` (the settings
 untouched but `steps`), and at every stop its latest checkpoint acts on the same probe episodes
 under its own exploration (as training acts) and alone (`--explore none`): the team's `spread`, `act_gap` (each agent's episode-mean action against the
 team's), `act_sat` (the share of the policy's components at the box's edge), the policy's
@@ -53,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("run", help="a run folder whose config is trained again")
     ap.add_argument("--out", required=True)
+    ap.add_argument("--work", help="where the staged run is trained (default OUT/run)")
     ap.add_argument("--stops", default="1000,2000,4000,8000,16000", help="env steps to probe at, ascending")
     ap.add_argument("--episodes", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0, help="the probe's seed")
@@ -70,9 +72,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"team_over_training: '{src}' is not a run folder (no config.yaml)", file=sys.stderr)
         return 2
     out = Path(args.out)
-    run = out / "run"
+    run = Path(args.work) if args.work else out / "run"
     if run.exists():
-        print(f"team_over_training: '{run}' exists: give a new --out", file=sys.stderr)
+        print(f"team_over_training: '{run}' exists: give a new {'--work' if args.work else '--out'}", file=sys.stderr)
         return 2
     cfg = yaml.safe_load((src / "config.yaml").read_text())
     out.mkdir(parents=True, exist_ok=True)

@@ -683,6 +683,9 @@ def test_team_over_training_retrains_in_stages_and_probes_each_stop(tmp_path, ca
     assert all(p["action_std"][0] == 0 for p in alone)  # nothing added to the policy's action
     assert all(p["action_std"][0] > 0 for p in data["probes"] if p["probe"] == "own exploration")
     assert json.loads((out / "run" / "run.json").read_text())["env_steps"] == 40
+    assert over.main([str(src), "--out", str(tmp_path / "o2"), "--work", str(tmp_path / "w"), "--stops", "20",
+                      "--episodes", "1"]) == 0
+    assert (tmp_path / "w" / "checkpoints").is_dir() and not (tmp_path / "o2" / "run").exists()
     assert "ou_corr: 1.0" in (out / "config.yaml").read_text()
     capsys.readouterr()
     for bad in (["--stops", "40,20"], ["--stops", "x"], []):  # [] : --out exists with its run

@@ -24,7 +24,11 @@ passes, ...), the team's return, and what the exploration looks like in action s
 Schemes: ``ou``, a zero policy plus the OU noise of the DDPG baselines (``ou_theta``, ``ou_sigma``,
 ``ou_corr``; ``--rho`` sets ``ou_corr``: 0 independent, 1 broadcast); ``algo``, an untrained
 learner of ``--algo`` with its own exploration at initialisation (any ``--set``); ``none``, a zero
-policy without exploration (the floor).
+policy without exploration (the floor). ``--offset G`` gives the zero policy of ``ou`` and ``none``
+a constant action per agent instead, drawn once per episode from N(0, G^2) per component: how
+much agent-specific bias, the kind a learning policy acquires, a shared push tolerates (in
+Waterworld an action is an acceleration, so a constant difference between two agents' actions
+parts them quadratically in time).
 
 ``--run RUN_DIR`` probes a trained learner instead: the run's env, team and algorithm, its
 checkpoint's weights (``--checkpoint latest|best``), and its own exploration as training left it
@@ -111,23 +115,25 @@ class PerturbationStats:
 @dataclass
 class ZeroPolicy:
     """A policy that always outputs 0, explored by OU noise (``ou``) or not at all (``none``):
-    what exploration alone finds."""
+    what exploration alone finds. ``base``: a constant action per copy and agent instead of 0
+    (``--offset``)."""
 
     noise: OUNoise | None
-    shape: tuple[int, int]
+    base: np.ndarray  # [n_envs, N, A]
 
     def explore(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        base = np.zeros((obs.shape[0], *self.shape), np.float32)
         if self.noise is None:
-            return base, base
-        return np.clip(base + self.noise.sample(), -1.0, 1.0), base
+            return self.base, self.base
+        return np.clip(self.base + self.noise.sample(), -1.0, 1.0), self.base
 
 
-def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained | None = None) -> dict:
+def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained | None = None,
+          offset: float = 0.0) -> dict:
     """Run the probe; returns ``{"episodes": [per-episode rows], "summary": {name: [mean, se]}}``.
     ``trained``: a run's checkpoint (``fle.training.read_trained``) whose learner scheme ``algo``
     probes under its exploration and scheme ``none`` without (FLE at z_g = mu), built for ``cfg``
-    (the run's own config, or one that differs in its exploration only)."""
+    (the run's own config, or one that differs in its exploration only). ``offset``: the zero
+    policy's per-agent constant action, N(0, offset^2) per component (schemes ``ou`` and ``none``)."""
     if scheme not in SCHEMES:
         raise ConfigError(f"--explore: got {scheme!r}, expected one of {', '.join(SCHEMES)}")
     rng = seed_everything(seed)
@@ -154,7 +160,11 @@ def probe(cfg: Config, scheme: str, episodes: int, seed: int, trained: Trained |
         else:
             noise = OUNoise((episodes, env.n_agents, env.act_dim), cfg.ou_theta, cfg.ou_sigma, rng,
                             corr=cfg.ou_corr) if scheme == "ou" else None
-            explore = ZeroPolicy(noise, (env.n_agents, env.act_dim)).explore
+            shape = (episodes, env.n_agents, env.act_dim)
+            # drawn after the noise's own state, from the same stream: offset 0 leaves the draws as before
+            base = (np.clip(offset * rng.standard_normal(shape), -1.0, 1.0).astype(np.float32) if offset
+                    else np.zeros(shape, np.float32))
+            explore = ZeroPolicy(noise, base).explore
         rows = rollout(env, explore, episodes, seed)
     finally:
         env.close()
@@ -223,6 +233,9 @@ def build_parser() -> ArgParser:
                    "or none)")
     p.add_argument("--rho", type=str, help="ou: the noise's correlation across agents in [0, 1] (ou_corr; "
                    "0 independent, 1 broadcast; default the config's, 0)")
+    p.add_argument("--offset", type=bounded(float, min=0.0), default=0.0, metavar="G",
+                   help="ou, none: the zero policy's constant action per agent, N(0, G^2) per component, drawn "
+                        "once per episode (default 0)")
     p.add_argument("--algo", help="algo: the learner whose exploration at initialisation is probed (default maddpg)")
     p.add_argument("--episodes", type=bounded(int, min=1), default=16, help="episodes, one per env copy (default 16)")
     p.add_argument("--seed", type=bounded(int, min=0), default=0, help="seed of the envs, noise and networks (default 0)")
@@ -237,7 +250,8 @@ def build_parser() -> ArgParser:
 def trained(args) -> Trained:
     """``--run``: the run's config and checkpoint."""
     given = [flag for flag, v in (("ENV", args.env), ("--agents", args.agents), ("--algo", args.algo),
-                                  ("--preset", args.preset), ("--rho", args.rho), ("--set", args.set)) if v]
+                                  ("--preset", args.preset), ("--rho", args.rho), ("--set", args.set),
+                                  ("--offset", args.offset)) if v]
     if given or args.explore not in (None, "algo", "none"):
         raise ConfigError(f"--run probes the run's own learner with its own config and exploration "
                           f"(--explore algo, the default) or none (--explore none): leave out "
@@ -261,6 +275,8 @@ def main(argv: list[str]) -> int:
     if args.rho is not None and args.explore != "ou":
         raise ConfigError(f"--rho sets the OU noise of --explore ou; with --explore {args.explore} use "
                           "--set ou_corr=R (algo) or nothing (none)")
+    if args.offset and args.explore == "algo":
+        raise ConfigError("--offset biases the zero policy of --explore ou or none; --explore algo probes a learner")
     if args.algo is not None and args.explore != "algo":
         raise ConfigError(f"--algo chooses the learner of --explore algo; --explore {args.explore} probes a zero policy")
     if cfg is None:
@@ -273,10 +289,11 @@ def main(argv: list[str]) -> int:
         cfg = make_config(layer, sets)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
-    result = probe(cfg, args.explore, args.episodes, args.seed, run)
+    result = probe(cfg, args.explore, args.episodes, args.seed, run, offset=args.offset)
     rows = result["episodes"]
     keys = [k for k in rows[0] if k != "episode"]
-    what = {"ou": f"zero policy + OU (rho {cfg.ou_corr:g})", "none": "zero policy, no exploration",
+    zero = f"zero policy (offset {args.offset:g})" if args.offset else "zero policy"
+    what = {"ou": f"{zero} + OU (rho {cfg.ou_corr:g})", "none": f"{zero}, no exploration",
             "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
     if run is not None:
         how = "its own exploration" if args.explore == "algo" else (
@@ -293,7 +310,8 @@ def main(argv: list[str]) -> int:
             with open(args.json, "w", encoding="utf-8") as fh:
                 trained_at = {"run": str(args.run), "env_steps": run.env_steps} if run else {}
                 json.dump({"env": cfg.env, "agents": cfg.agents, "explore": args.explore, "algo": cfg.algo,
-                           "ou_corr": cfg.ou_corr, "seed": args.seed, **trained_at, **result}, fh, indent=1)
+                           "ou_corr": cfg.ou_corr, "offset": args.offset, "seed": args.seed, **trained_at, **result},
+                          fh, indent=1)
                 fh.write("\n")
         except OSError as exc:
             raise ConfigError(f"--json: cannot write '{args.json}': {exc.strerror}") from None

@@ -13,6 +13,7 @@ import fle.probe as probe_mod
 from fle.algos.exploration import ExploreStats, OUNoise
 from fle.cli import main
 from fle.config import build_config
+from fle.fields import ConfigError
 from fle.runs import RunError
 from fle.envs.base import StepResult, VecEnv
 from fle.training import make_config
@@ -300,7 +301,7 @@ def test_probe_of_a_run_plays_its_weights_at_its_annealed_noise(trained_run):
     import dataclasses
 
     run = probe_mod.trained(argparse.Namespace(
-        run=str(trained_run), checkpoint="latest", env=None, agents=None, algo=None, preset=None, rho=None, set=[],
+        run=str(trained_run), checkpoint="latest", env=None, agents=None, algo=None, preset=None, rho=None, set=[], offset=0.0,
         explore=None))
     cfg, state = run.cfg, run.state
     assert state["noise"]["steps"] >= 50  # past the annealing: sigma 0.05, a quarter of ou_sigma's 0.2
@@ -692,3 +693,26 @@ def test_team_over_training_retrains_in_stages_and_probes_each_stop(tmp_path, ca
         assert over.main([str(src), "--out", str(out), *bad]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and err.startswith("team_over_training:")
+
+
+def test_probe_offset_gives_each_agent_its_own_constant_action(monkeypatch, capsys):
+    # --offset: the zero policy's action is a constant per copy and agent, N(0, G^2); the shared
+    # noise rides on it, so the perturbations stay those of the noise alone and act_gap measures it
+    env = ScriptedEnv()
+    monkeypatch.setattr(probe_mod, "make_env", lambda *a, **k: env)
+    cfg = make_config({"env": "turnplate", "agents": NA, "algo": "maddpg"}, {"ou_corr": 1.0})
+    result = probe_mod.probe(cfg, "ou", E, seed=5, offset=0.05)
+    actions = np.stack(env.actions)
+    plain = probe_mod.probe(cfg, "ou", E, seed=5)
+    for e, (row, a) in enumerate(zip(result["episodes"], first_episodes(actions))):
+        means = a.astype(np.float64).mean(0)
+        assert row["act_gap"] == pytest.approx(np.linalg.norm(means - means.mean(0), axis=1).mean(), rel=1e-6)
+        assert 0.01 < row["act_gap"] < 0.2  # the offsets' spread, not the broadcast noise's (0)
+        assert row["corr"] == pytest.approx(1.0, abs=0.01)  # one process (the box clips it a little apart)
+        assert plain["episodes"][e]["act_gap"] == pytest.approx(0.0, abs=1e-9)
+    offsets = [probe_mod.probe(cfg, "none", E, seed=5, offset=0.05)["episodes"][e]["act_gap"] for e in range(E)]
+    assert min(offsets) > 0  # without noise the constant actions alone
+    with pytest.raises(ConfigError, match="--offset"):
+        probe_mod.main(["turnplate", "--explore", "algo", "--offset", "0.1"])
+    assert main(["probe", "turnplate", "--offset", "-1"]) == 2
+    assert "--offset" in capsys.readouterr().err

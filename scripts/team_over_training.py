@@ -2,11 +2,12 @@
 config, its policy probed alone (`fle probe --run --explore none`) at every stop (issue 28, after
 the poison test: the team's spread is already 0.33 in the first eight training episodes).
 
-    python scripts/team_over_training.py RUN_DIR --out DIR [--work RUN_OUT] [--stops 1000,2000,4000,8000,16000] [--episodes 8] [--seed 0]
+    python scripts/team_over_training.py RUN_DIR --out DIR [--work RUN_OUT] [--set KEY=VALUE ...] [--stops 1000,2000,4000,8000,16000] [--episodes 8] [--seed 0]
 
 RUN_DIR is a run folder (its config.yaml is read; nothing in it is changed). The run is trained
 anew under RUN_OUT (default DIR/run; a results folder names one outside it, so that the
-checkpoints stay out of it) with that config, to each stop in turn by `fle train --resume` (the settings
+checkpoints stay out of it) with that config (``--set``: with these settings changed, as
+`fle train --set` takes them: a variant of the run), to each stop in turn by `fle train --resume` (the settings
 untouched but `steps`), and at every stop its latest checkpoint acts on the same probe episodes
 under its own exploration (as training acts) and alone (`--explore none`): the team's `spread`, `act_gap` (each agent's episode-mean action against the
 team's), `act_sat` (the share of the policy's components at the box's edge), the policy's
@@ -55,6 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("run", help="a run folder whose config is trained again")
     ap.add_argument("--out", required=True)
     ap.add_argument("--work", help="where the staged run is trained (default OUT/run)")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                    help="a setting changed from the run's config (as fle train --set)")
     ap.add_argument("--stops", default="1000,2000,4000,8000,16000", help="env steps to probe at, ascending")
     ap.add_argument("--episodes", type=int, default=8)
     ap.add_argument("--seed", type=int, default=0, help="the probe's seed")
@@ -82,11 +85,13 @@ def main(argv: list[str] | None = None) -> int:
     config.write_text(yaml.safe_dump({k: v for k, v in cfg.items() if k not in ("out", "steps")}))
     probes = []
     for i, stop in enumerate(stops):
-        train = (["train", "--config", str(config), "--steps", str(stop), "--out", str(run)] if i == 0
+        changed = [a for kv in args.set for a in ("--set", kv)]
+        train = (["train", "--config", str(config), "--steps", str(stop), "--out", str(run), *changed] if i == 0
                  else ["train", "--resume", str(run), "--steps", str(stop)])
-        if fle_main([*train, "--no-progress"]) != 0:
+        code = fle_main([*train, "--no-progress"])
+        if code != 0:  # fle train has said why (a bad --set: one line, exit 2)
             print(f"team_over_training: training to {stop} steps failed", file=sys.stderr)
-            return 1
+            return code
         for scheme, title in PHASES:
             path = out / f"probe_{stop}_{scheme}.json"
             if fle_main(["probe", "--run", str(run), "--explore", scheme, "--episodes", str(args.episodes),
@@ -94,9 +99,12 @@ def main(argv: list[str] | None = None) -> int:
                 return 1
             probes.append({"env_steps": stop, "probe": title, **json.loads(path.read_text())["summary"]})
     same = agreement(run / "metrics.csv", src / "metrics.csv") if (src / "metrics.csv").is_file() else "no original"
+    cfg = yaml.safe_load((run / "config.yaml").read_text())  # as trained, --set included
     lines = [f"# When the team parts: {cfg['algo']} on {cfg['env']} N = {cfg['agents']}, seed {cfg['seed']}", "",
              f"    python scripts/team_over_training.py {' '.join(argv if argv is not None else sys.argv[1:])}", "",
-             f"The config of `{src.name}` ({src.parent.parent.name}) trained again in stages; at each stop the "
+             f"The config of `{src.name}` ({src.parent.parent.name})"
+             + (f" with {', '.join(f'`{kv}`' for kv in args.set)}" if args.set else "")
+             + " trained again in stages; at each stop the "
              f"checkpoint under its own exploration and its policy alone (`fle probe --run [--explore none]`), "
              f"{args.episodes} episodes, probe seed {args.seed}, "
              f"mean ± s.e. over the episodes; on {cpu_model()}. The staged run's metrics.csv: {same}.", "",

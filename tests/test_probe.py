@@ -687,6 +687,10 @@ def test_team_over_training_retrains_in_stages_and_probes_each_stop(tmp_path, ca
     assert over.main([str(src), "--out", str(tmp_path / "o2"), "--work", str(tmp_path / "w"), "--stops", "20",
                       "--episodes", "1"]) == 0
     assert (tmp_path / "w" / "checkpoints").is_dir() and not (tmp_path / "o2" / "run").exists()
+    assert over.main([str(src), "--out", str(tmp_path / "o3"), "--set", "algo=ps_ddpg", "--stops", "20",
+                      "--episodes", "1"]) == 0  # a variant: the same config with another learner
+    assert "ps_ddpg on waterworld" in (tmp_path / "o3" / "over_training.md").read_text()
+    assert "algo: ps_ddpg" in (tmp_path / "o3" / "run" / "config.yaml").read_text()
     assert "ou_corr: 1.0" in (out / "config.yaml").read_text()
     capsys.readouterr()
     for bad in (["--stops", "40,20"], ["--stops", "x"], []):  # [] : --out exists with its run

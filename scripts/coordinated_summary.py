@@ -35,7 +35,7 @@ ARMS = {
     "MADDPG (independent OU)": {"algo": "maddpg", "ou_corr": 0.0, "out_init": None, "preact_l2": 0.0},
     "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None, "preact_l2": 0.0},
     "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
-    "PS-DDPG": {"algo": "ps_ddpg", "preact_l2": 0.0},
+    "PS-DDPG": {"algo": "ps_ddpg", "ou_corr": 0.0, "out_init": None, "preact_l2": 0.0},
     "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "out_init": None,
                            "preact_l2": 0.0},
     "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0, "latent_corr": 0.0,
@@ -53,6 +53,8 @@ ARMS = {
     # configs/coordinated_saturation.yaml's: the broadcast arm with the first author's pre-tanh penalty
     "MADDPG, broadcast OU + out_init, pre-tanh penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
                                                           "preact_l2": 0.001},
+    # configs/coordinated_shared_actor.yaml's: one actor for the team, with the broadcast arm's noise
+    "PS-DDPG, broadcast OU + out_init": {"algo": "ps_ddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
@@ -76,10 +78,13 @@ POISON = [("E1", "MADDPG, broadcast OU + out_init, no poison penalty", "MADDPG, 
           ("E2", "FLE coordinated, no poison penalty", "FLE coordinated")]
 # configs/coordinated_saturation.yaml's one comparison, of the same metric as the poison test's
 SATURATION = [("S1", "MADDPG, broadcast OU + out_init, pre-tanh penalty", "MADDPG, broadcast OU + out_init")]
+# configs/coordinated_shared_actor.yaml's one comparison, of the same metric
+SHARED_ACTOR = [("A1", "PS-DDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
-            "saturation_family": SATURATION}
+            "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR}
 # what a family compares (default: the final evaluation)
-FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last"}
+FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last",
+                 "shared_actor_family": "captures_last"}
 FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
                  "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
                  "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
@@ -87,11 +92,14 @@ FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm famil
                  "poison_family": "The poison test's comparisons (configs/coordinated_poison.yaml; joint captures per "
                                   "training episode over the last third; a Holm family of two)",
                  "saturation_family": "The saturation test's comparison (configs/coordinated_saturation.yaml; joint "
-                                      "captures per training episode over the last third; one test, no correction)"}
+                                      "captures per training episode over the last third; one test, no correction)",
+                 "shared_actor_family": "The shared-actor test's comparison (configs/coordinated_shared_actor.yaml; "
+                                        "joint captures per training episode over the last third; one test)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],
-                 "coordinated_saturation.yaml": ["saturation_family"]}
+                 "coordinated_saturation.yaml": ["saturation_family"],
+                 "coordinated_shared_actor.yaml": ["shared_actor_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
 
 

@@ -14,7 +14,9 @@
 # (results/coordinated/n10/) explored with independent OU and never made a joint capture; PS-DDPG
 # with broadcast OU and the small output layer has not been run.
 #
-# The arm: ps_ddpg ou_corr=1 out_init=0.003 (shared actor + shared noise, no commander), everything
+# The arm: ps_ddpg ou_corr=1 out_init=0.003 (shared noise, no commander; as PS-DDPG is built here,
+# one actor AND one local critic Q(o_i, a_i) shared by all agents, so A1 does not tell the two
+# sharings apart: A2 below does), everything
 # else configs/coordinated_team.yaml's N = 10 setting (Waterworld, paper env preset, n_coop = 10,
 # 60,000 env steps, its base settings). The reference: MADDPG ou_corr=1 out_init=0.003, the
 # committed runs of results/coordinated/team_n10/ (reproduced bit for bit by the poison test's
@@ -29,6 +31,14 @@
 # (p < 0.05); otherwise "not shown at this budget". Descriptive beside it: the final evaluation (the
 # same rewards), train/spread over the run, and scripts/team_spread.py on the final checkpoints
 # (spread, act_gap, act_sat). No default changes from this spec.
+#
+# Added 2026-12-24, before any run of it, while A1's runs were in progress (none read out): the
+# algorithm ps_maddpg (MADDPG with one actor for all agents and its centralised critic per agent,
+# fle.algos.maddpg.PSMADDPG) isolates the shared actor. Its arm: ps_maddpg ou_corr=1 out_init=0.003,
+# 5 seeds, the same setting. Comparison A2, ps_maddpg broadcast + out_init vs MADDPG broadcast +
+# out_init, same metric and tests. Rule: "sharing the actor keeps the team together" if A2 shows
+# more joint captures by both tests (p < 0.05). A1 and A2 are each read by their own rule; Holm over
+# the two is reported beside them.
 recipe: text
 eval_every: 10000
 eval_episodes: 10
@@ -37,3 +47,4 @@ checkpoint_every: 25000
 
 sweep:
   - {env: [waterworld], agents: [10], steps: [60000], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [ps_maddpg], ou_corr: [1.0], out_init: [0.003]}

@@ -298,9 +298,9 @@ def validate(cfg: Config) -> Config:
                           "a correlated latent (latent_corr) or a held one (latent_hold), not both")
     if cfg.latent_corr >= 1.0:
         raise ConfigError("latent_corr: got 1.0, must be < 1 (a latent that never changes is latent_hold: 0)")
-    if cfg.agent_updates == "sequential" and cfg.algo == "ps_ddpg":
-        raise ConfigError("agent_updates: 'sequential' steps each agent's own actor in turn; ps_ddpg has one "
-                          "shared actor and one shared critic: use 'joint'")
+    if cfg.agent_updates == "sequential" and cfg.algo in ("ps_ddpg", "ps_maddpg"):
+        raise ConfigError(f"agent_updates: 'sequential' steps each agent's own actor in turn; {cfg.algo} has one "
+                          "actor shared by all agents: use 'joint'")
     if cfg.actor_q == "all" and cfg.agent_updates == "sequential":
         raise ConfigError("actor_q: 'all' differentiates every critic through every actor in one pass; "
                           "agent_updates 'sequential' steps one actor at a time: use 'joint' or actor_q 'own'")

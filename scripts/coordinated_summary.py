@@ -55,6 +55,8 @@ ARMS = {
                                                           "preact_l2": 0.001},
     # configs/coordinated_shared_actor.yaml's: one actor for the team, with the broadcast arm's noise
     "PS-DDPG, broadcast OU + out_init": {"algo": "ps_ddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
+    # and its added arm: the shared actor alone, the centralised critics kept
+    "PS-MADDPG, broadcast OU + out_init": {"algo": "ps_maddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
@@ -79,7 +81,8 @@ POISON = [("E1", "MADDPG, broadcast OU + out_init, no poison penalty", "MADDPG, 
 # configs/coordinated_saturation.yaml's one comparison, of the same metric as the poison test's
 SATURATION = [("S1", "MADDPG, broadcast OU + out_init, pre-tanh penalty", "MADDPG, broadcast OU + out_init")]
 # configs/coordinated_shared_actor.yaml's one comparison, of the same metric
-SHARED_ACTOR = [("A1", "PS-DDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init")]
+SHARED_ACTOR = [("A1", "PS-DDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init"),
+                ("A2", "PS-MADDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
             "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR}
 # what a family compares (default: the final evaluation)
@@ -94,7 +97,8 @@ FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm famil
                  "saturation_family": "The saturation test's comparison (configs/coordinated_saturation.yaml; joint "
                                       "captures per training episode over the last third; one test, no correction)",
                  "shared_actor_family": "The shared-actor test's comparison (configs/coordinated_shared_actor.yaml; "
-                                        "joint captures per training episode over the last third; one test)"}
+                                        "joint captures per training episode over the last third; each test by its own rule, Holm over the two "
+                                        "beside them)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],

@@ -241,7 +241,7 @@ def test_every_network_takes_the_configs_activation_and_initialisation(algo):
         assert all(b.any() for b in u.biases)      # PyTorch's default draws them
 
 
-@pytest.mark.parametrize("algo", ["maddpg", "fle", "ps_ddpg", "iddpg"])
+@pytest.mark.parametrize("algo", ["maddpg", "fle", "ps_ddpg", "ps_maddpg", "iddpg"])
 def test_critic_numel_is_the_built_critics(algo):
     # the memory check counts the critics before anything is allocated (fle.training.check_memory)
     cfg = build_config({"algo": algo, "critic_hidden": [7, 5]})
@@ -251,7 +251,7 @@ def test_critic_numel_is_the_built_critics(algo):
 
 
 @pytest.mark.parametrize("scope", ["global", "per_agent"])
-@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg", "iddpg"])
+@pytest.mark.parametrize("algo", ["maddpg", "ps_ddpg", "ps_maddpg", "iddpg"])
 def test_the_critic_step_clips_the_critics_gradient_in_either_scope(algo, scope):
     # N critics (MADDPG, independent DDPG) or PS-DDPG's one shared critic
     def critic_grad(learner):
@@ -338,6 +338,27 @@ def test_ps_ddpg_shares_one_actor_and_a_local_critic():
     assert learner.actor.n_groups == 1 and learner.critic.n_groups == 1
     assert learner.actor.weights[0].shape[1] == OBS + N  # own observation + agent index
     assert learner.critic.weights[0].shape[1] == OBS + ACT
+
+
+def test_ps_maddpg_shares_one_actor_and_keeps_a_centralised_critic_per_agent():
+    # PS-DDPG's shared actor without its shared local critic: every critic i reads (s, a_1..a_N)
+    learner = make("ps_maddpg")
+    assert learner.actor.n_groups == 1 and learner.actor.weights[0].shape[1] == OBS + N
+    assert learner.critic.n_groups == N and learner.per_agent_nets() == []
+    assert learner.shared_modules() == [learner.actor]
+    b = batch()
+    obs, act = b.obs.clone().requires_grad_(True), b.act.clone().requires_grad_(True)
+    d_obs, d_act = torch.autograd.grad(learner.q(learner.critic, obs, act)[:, 0].sum(), [obs, act])
+    assert all(d_obs[:, j].abs().sum() > 0 and d_act[:, j].abs().sum() > 0 for j in range(N))  # centralised
+    same = b.obs[:, :1].expand(-1, N, -1)  # one observation for every agent: only the index tells them apart
+    with torch.no_grad():
+        out = learner.policy(same).action
+    assert not torch.allclose(out[:, 0], out[:, 1])
+    # every agent's critic reaches the one actor: the actor loss of each agent alone moves it
+    for i in range(N):
+        loss = -learner.q_own(b.obs, b.act, learner.policy(b.obs).action)[:, i].mean()
+        grad = torch.autograd.grad(loss, list(learner.actor.parameters()), allow_unused=True)
+        assert sum(g.abs().sum() for g in grad if g is not None) > 0
 
 
 # -- independent DDPG: per-agent actors and per-agent local critics Q_i(o_i, a_i) -----------------

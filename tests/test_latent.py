@@ -137,6 +137,7 @@ def test_a_run_written_before_recipes_reads_with_the_recipe_that_filled_it(tmp_p
     ({"latent_hold": -1}, "latent_hold"),
     ({"latent_corr": 0.9, "latent_hold": 5}, "not both"),
     ({"algo": "ps_ddpg", "agent_updates": "sequential"}, "ps_ddpg"),
+    ({"algo": "ps_maddpg", "agent_updates": "sequential"}, "ps_maddpg has one actor"),
     ({"reward_norm_mode": "minmax"}, "reward_norm_mode"),
 ])
 def test_bad_settings_are_one_clear_error(over, message):
@@ -959,7 +960,7 @@ def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
 
 
 @pytest.mark.parametrize("algo,agent_updates", [(a, "joint") for a in ALGOS] +
-                         [(a, "sequential") for a in ALGOS if a != "ps_ddpg"])
+                         [(a, "sequential") for a in ALGOS if a not in ("ps_ddpg", "ps_maddpg")])
 def test_log_columns_name_what_update_returns(algo, agent_updates):
     """metrics.csv's columns are the learner's log_columns(): every key update() returns is one,
     and every one is either such a key, the exploration size or a latent diagnostic."""

@@ -77,6 +77,8 @@ for _spec in (
              "(Sec. 2.3)", LATENT_FIELDS),
     AlgoSpec("ps_ddpg", "fle.algos.maddpg:PSDDPG", "Parameter-sharing DDPG: one actor with agent index, one "
              "shared local critic (Sec. 4.2's text)", LATENT_FIELDS),
+    AlgoSpec("ps_maddpg", "fle.algos.maddpg:PSMADDPG", "MADDPG with one actor for all agents (agent index in "
+             "its input) and centralised critics per agent (not in the paper)", LATENT_FIELDS),
     AlgoSpec("iddpg", "fle.algos.maddpg:IDDPG", "Independent DDPG: per-agent actors, per-agent local critics "
              "Q_i(o_i, a_i), OU noise", LATENT_FIELDS),
 ):

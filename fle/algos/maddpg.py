@@ -454,6 +454,15 @@ class PSDDPG(MADDPG):
     local_critic = True
 
 
+class PSMADDPG(MADDPG):
+    """MADDPG with one actor for all agents (its input including the agent's index), the
+    centralised critics Q_i(s, a_1..a_N) kept per agent: the shared actor of PS-DDPG without its
+    shared local critic, so that a comparison with MADDPG isolates the sharing of the policy
+    (our baseline, not the paper's; issue 28: a team whose separately updated actors drift apart)."""
+
+    share_actor = True
+
+
 class IDDPG(MADDPG):
     """Independent DDPG: every agent its own actor pi_i(o_i) and its own local critic
     Q_i(o_i, a_i), learning as if the other agents were part of the environment (the first

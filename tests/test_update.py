@@ -65,7 +65,7 @@ class Reference:
         """Actions of every agent; FLE with the given noise eps (Eq. 4-6)."""
         if not self.fle:
             x = obs
-            if self.algo == "ps_ddpg":  # the shared actor reads the agent's one-hot index
+            if self.algo in ("ps_ddpg", "ps_maddpg"):  # a shared actor reads the agent's one-hot index
                 x = torch.cat([obs, self.eye.expand(obs.shape[0], -1, -1)], -1)
             return actor(x), None
         mu, log_var = commander(obs.reshape(obs.shape[0], -1))

@@ -118,6 +118,9 @@ class Config:
                          "between (restarted at episode starts); 0 holds one eps for the whole episode.", min=0)
     share_local_latent: bool = F(False, "FLE: one pi_theta1(o_i, z_g) for all agents (Eq. 6 writes theta_1 "
                                  "without an agent index) instead of one per agent.")
+    share_decoder: bool = F(False, "FLE: one policy decoder (pi_theta1, pi_theta2 and latent_skip's W) for all "
+                            "agents, reading the agent's one-hot index beside o_i, as PS-DDPG's actor; "
+                            "false: one per agent (paper).")
     latent_skip: float = F(0.0, "FLE: a linear path W_i z_g from the shared latent to each agent's pre-tanh "
                            "action, every W_i starting as one matrix with columns of norm latent_skip, so that "
                            "z_g moves the team's actions together from the first step (docs/exploration.md); "
@@ -196,7 +199,7 @@ RECIPES: dict[str, dict[str, Any]] = {
 # and commander, and the OU noise of the DDPG family (FLE explores through z_g alone).
 LATENT_FIELDS = frozenset({"commander_hidden", "commander_lr", "latent_dim", "local_latent_dim",
                            "local_latent_hidden", "beta", "mi_coef", "mi_reads", "latent_corr", "latent_hold",
-                           "share_local_latent", "latent_skip", "eval_latent"})
+                           "share_local_latent", "share_decoder", "latent_skip", "eval_latent"})
 NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr", "ou_sigma_end", "ou_anneal_steps"})
 
 # A setting of files written before recipes: true gave fle's extensions to the fields no layer
@@ -298,6 +301,9 @@ def validate(cfg: Config) -> Config:
                           "a correlated latent (latent_corr) or a held one (latent_hold), not both")
     if cfg.latent_corr >= 1.0:
         raise ConfigError("latent_corr: got 1.0, must be < 1 (a latent that never changes is latent_hold: 0)")
+    if cfg.agent_updates == "sequential" and cfg.share_decoder and cfg.algo.startswith("fle"):
+        raise ConfigError("agent_updates: 'sequential' steps each agent's own decoder in turn; share_decoder "
+                          "gives all agents one: use 'joint'")
     if cfg.agent_updates == "sequential" and cfg.algo in ("ps_ddpg", "ps_maddpg"):
         raise ConfigError(f"agent_updates: 'sequential' steps each agent's own actor in turn; {cfg.algo} has one "
                           "actor shared by all agents: use 'joint'")

@@ -989,3 +989,23 @@ def test_fle_collects_with_the_online_commander():
         learner.actor.commander.net.flat.add_(1.0)
     torch.manual_seed(7)
     assert not np.array_equal(first, learner.act(obs, explore=True))
+
+
+def test_share_decoder_gives_the_team_one_decoder_told_apart_by_the_agent_index():
+    from test_algos import ACT, N, OBS, batch, make
+
+    learner = make("fle", share_decoder=True, latent_skip=0.5)
+    dec = learner.actor.decoder
+    assert dec.head.n_groups == dec.local.n_groups == dec.skip.n_groups == 1
+    assert dec.local.weights[0].shape[1] == OBS + N + learner.cfg.latent_dim  # o_i, one-hot i, z_g
+    b = batch()
+    same = b.obs[:, :1].expand(-1, N, -1)
+    z = torch.randn(b.obs.shape[0], 1, learner.cfg.latent_dim).expand(-1, N, -1)
+    with torch.no_grad():
+        out = dec(same, z)
+    assert out.shape == (b.obs.shape[0], N, ACT) and not torch.allclose(out[:, 0], out[:, 1])
+    for i in range(N):  # agent i's decoder alone is the shared one at index i
+        torch.testing.assert_close(dec.agent_forward(i, same[:, i], z[:, i]), out[:, i])
+    assert not build_config({"preset": "paper", "algo": "fle"}).share_decoder
+    with pytest.raises(ConfigError, match="share_decoder"):
+        build_config({"algo": "fle", "share_decoder": True, "agent_updates": "sequential"})

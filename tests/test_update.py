@@ -395,3 +395,9 @@ def test_pre_activation_penalty_enters_the_update(agent_updates):
         learner.update(make_batch(4))
         learner.update(make_batch(5))  # Adam's first step has the sign of the gradient only
     assert not torch.allclose(plain.actor.flat, penalised.actor.flat)
+
+
+def test_two_updates_equal_algorithm_1_with_one_shared_decoder():
+    # share_decoder: one decoder for the team, the agent index in its input; the update is still Eq. 7-10
+    learner, _ = run_both("fle", share_decoder=True, mi_coef=0.0)
+    assert learner.actor.decoder.head.n_groups == 1 and learner.actor.decoder.local.n_groups == 1

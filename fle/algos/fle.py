@@ -45,17 +45,28 @@ class PolicyDecoder(nn.Module):
     small and uncorrelated across agents (docs/exploration.md). Every W_i starts as the same matrix,
     its columns of norm ``latent_skip``: one sample of z_g then moves every agent's action the same
     way, by a pre-tanh std of ``latent_skip`` per unit of sigma, from the first step. The W_i are
-    the agents' own weights, trained with the decoders, so each agent can learn its own reading."""
+    the agents' own weights, trained with the decoders, so each agent can learn its own reading.
+
+    ``share_decoder`` (our extension, not the paper's) makes every network here one for all agents,
+    its input the agent's observation with its one-hot index (as PS-DDPG's actor reads it): the
+    agents' actions then differ only through what they observe, not through N networks updated
+    apart, which at N = 10 drift the team out of a joint capture within a few hundred updates
+    (results/coordinated/README.md, "When the team parts")."""
 
     def __init__(self, n_agents: int, obs_dim: int, act_dim: int, cfg):
         super().__init__()
-        local_groups = 1 if cfg.share_local_latent else n_agents
+        self.shared = cfg.share_decoder
+        groups = 1 if self.shared else n_agents
+        if self.shared:
+            self.register_buffer("ids", torch.eye(n_agents))  # the one-hot index each agent reads
+            obs_dim += n_agents
+        local_groups = 1 if cfg.share_local_latent or self.shared else n_agents
         self.local = make_mlp(cfg, local_groups, obs_dim + cfg.latent_dim, cfg.local_latent_hidden,
                               cfg.local_latent_dim)
-        self.head = make_mlp(cfg, n_agents, obs_dim + cfg.local_latent_dim, cfg.actor_hidden, act_dim, out_act="tanh")
+        self.head = make_mlp(cfg, groups, obs_dim + cfg.local_latent_dim, cfg.actor_hidden, act_dim, out_act="tanh")
         self.skip = None
         if cfg.latent_skip > 0:
-            self.skip = make_mlp(cfg, n_agents, cfg.latent_dim, (), act_dim)
+            self.skip = make_mlp(cfg, groups, cfg.latent_dim, (), act_dim)
             with torch.no_grad():
                 w, b = self.skip.weights[0], self.skip.biases[0]  # [N, latent_dim, act_dim], [N, 1, act_dim]
                 shared = w[0] / w[0].norm(dim=0, keepdim=True) * cfg.latent_skip
@@ -65,6 +76,8 @@ class PolicyDecoder(nn.Module):
     def forward(self, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """``obs`` ``[B, N, obs_dim]``, ``z_g`` ``[B, N, latent_dim]`` -> ``[B, N, act_dim]`` (and the
         pre-tanh output with ``preact``)."""
+        if self.shared:
+            obs = torch.cat([obs, self.ids.to(obs.dtype).expand(obs.shape[0], -1, -1)], -1)
         z_i = self.local(torch.cat([obs, z_g], -1))
         x = torch.cat([obs, z_i], -1)
         if self.skip is None:
@@ -74,11 +87,14 @@ class PolicyDecoder(nn.Module):
     def agent_forward(self, agent: int, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """Agent ``agent``'s decoder alone: ``obs`` ``[B, obs_dim]``, ``z_g`` ``[B, latent_dim]`` ->
         ``[B, act_dim]`` (and the pre-tanh output with ``preact``)."""
-        z_i = self.local.group_forward(agent, torch.cat([obs, z_g], -1))
+        group = agent
+        if self.shared:  # the one decoder, told which agent it acts for
+            obs, group = torch.cat([obs, self.ids[agent].to(obs.dtype).expand(obs.shape[0], -1)], -1), 0
+        z_i = self.local.group_forward(0 if self.local.n_groups == 1 else group, torch.cat([obs, z_g], -1))
         x = torch.cat([obs, z_i], -1)
         if self.skip is None:
-            return self.head.group_forward(agent, x, preact=preact)
-        pre = self.head.group_forward(agent, x, preact=True)[1] + self.skip.group_forward(agent, z_g)
+            return self.head.group_forward(group, x, preact=preact)
+        pre = self.head.group_forward(group, x, preact=True)[1] + self.skip.group_forward(group, z_g)
         return self._with_skip(pre, preact)
 
     @staticmethod

@@ -46,5 +46,5 @@ log_every: 2000
 checkpoint_every: 25000
 
 sweep:
-  - {env: [waterworld], agents: [10], steps: [60000], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}
-  - {env: [waterworld], agents: [10], steps: [60000], algo: [ps_maddpg], ou_corr: [1.0], out_init: [0.003]}
+  # one grid point, two algorithms (ps_maddpg added as above; the runs of ps_ddpg are those already made)
+  - {env: [waterworld], agents: [10], steps: [60000], algo: [ps_ddpg, ps_maddpg], ou_corr: [1.0], out_init: [0.003]}

@@ -36,19 +36,23 @@ ARMS = {
     "MADDPG, broadcast OU": {"algo": "maddpg", "ou_corr": 1.0, "out_init": None, "preact_l2": 0.0},
     "MADDPG, broadcast OU + out_init": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
     "PS-DDPG": {"algo": "ps_ddpg", "ou_corr": 0.0, "out_init": None, "preact_l2": 0.0},
-    "FLE (paper's text)": {"algo": "fle", "mi_coef": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "out_init": None,
+    "FLE (paper's text)": {"algo": "fle", "share_decoder": False, "mi_coef": 0.0, "latent_skip": 0.0,
+                           "latent_corr": 0.0, "out_init": None,
                            "preact_l2": 0.0},
-    "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "mi_coef": 1.0, "latent_skip": 0.0, "latent_corr": 0.0,
+    "FLE, fle's defaults (mi_coef 1)": {"algo": "fle", "share_decoder": False, "mi_coef": 1.0, "latent_skip": 0.0,
+                                        "latent_corr": 0.0,
                                         "out_init": None, "preact_l2": 0.0, "mi_reads": "joint"},
-    "FLE coordinated": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint"},
+    "FLE coordinated": {"algo": "fle", **COORDINATED, "share_decoder": False, "preact_l2": 0.0, "mi_reads": "joint"},
     # configs/coordinated_long.yaml's added arm: no latent-usage term, the first author's pre-tanh penalty
-    "FLE coordinated-2": {"algo": "fle", **COORDINATED, "mi_coef": 0.0, "preact_l2": 0.001},
+    "FLE coordinated-2": {"algo": "fle", **COORDINATED, "share_decoder": False, "mi_coef": 0.0, "preact_l2": 0.001},
     # configs/coordinated_team.yaml's: the usage term read on the team's mean action, and the penalty
-    "FLE coordinated-3": {"algo": "fle", **COORDINATED, "mi_reads": "team_mean", "preact_l2": 0.001},
+    "FLE coordinated-3": {"algo": "fle", **COORDINATED, "share_decoder": False, "mi_reads": "team_mean",
+                          "preact_l2": 0.001},
     # configs/coordinated_poison.yaml's: two arms above with the poison penalty set to 0
     "MADDPG, broadcast OU + out_init, no poison penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
                                                            "preact_l2": 0.0, "env_settings": {"poison_reward": 0.0}},
-    "FLE coordinated, no poison penalty": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint",
+    "FLE coordinated, no poison penalty": {"algo": "fle", **COORDINATED, "share_decoder": False, "preact_l2": 0.0,
+                                           "mi_reads": "joint",
                                            "env_settings": {"poison_reward": 0.0}},
     # configs/coordinated_saturation.yaml's: the broadcast arm with the first author's pre-tanh penalty
     "MADDPG, broadcast OU + out_init, pre-tanh penalty": {"algo": "maddpg", "ou_corr": 1.0, "out_init": 0.003,
@@ -57,9 +61,13 @@ ARMS = {
     "PS-DDPG, broadcast OU + out_init": {"algo": "ps_ddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
     # and its added arm: the shared actor alone, the centralised critics kept
     "PS-MADDPG, broadcast OU + out_init": {"algo": "ps_maddpg", "ou_corr": 1.0, "out_init": 0.003, "preact_l2": 0.0},
+    # configs/coordinated_shared_decoder.yaml's: the coordinated FLE with one decoder for the team
+    "FLE coordinated, one decoder": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint",
+                                     "share_decoder": True},
 }
 # what a config written before a setting existed holds for it
-UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint"}
+UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint",
+         "share_decoder": False}
 # the env settings some arm names: an arm that leaves one out holds it at the env's default, so a
 # run that changes it is not of that arm (other env settings, say a shorter episode, do not count)
 ARM_ENV_KEYS = sorted({k for want in ARMS.values() for k in want.get("env_settings", {})})
@@ -83,11 +91,15 @@ SATURATION = [("S1", "MADDPG, broadcast OU + out_init, pre-tanh penalty", "MADDP
 # configs/coordinated_shared_actor.yaml's one comparison, of the same metric
 SHARED_ACTOR = [("A1", "PS-DDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init"),
                 ("A2", "PS-MADDPG, broadcast OU + out_init", "MADDPG, broadcast OU + out_init")]
+# configs/coordinated_shared_decoder.yaml's family of two, Holm over its own two, the same metric
+SHARED_DECODER = [("B1", "FLE coordinated, one decoder", "FLE coordinated"),
+                  ("B2", "FLE coordinated, one decoder", "PS-DDPG, broadcast OU + out_init")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
-            "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR}
+            "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR,
+            "shared_decoder_family": SHARED_DECODER}
 # what a family compares (default: the final evaluation)
 FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last",
-                 "shared_actor_family": "captures_last"}
+                 "shared_actor_family": "captures_last", "shared_decoder_family": "captures_last"}
 FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
                  "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
                  "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
@@ -98,12 +110,15 @@ FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm famil
                                       "captures per training episode over the last third; one test, no correction)",
                  "shared_actor_family": "The shared-actor test's comparison (configs/coordinated_shared_actor.yaml; "
                                         "joint captures per training episode over the last third; each test by its own rule, Holm over the two "
-                                        "beside them)"}
+                                        "beside them)",
+                 "shared_decoder_family": "The shared-decoder test's comparisons (configs/coordinated_shared_decoder.yaml; "
+                                          "joint captures per training episode over the last third; a Holm family of two)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],
                  "coordinated_saturation.yaml": ["saturation_family"],
-                 "coordinated_shared_actor.yaml": ["shared_actor_family"]}
+                 "coordinated_shared_actor.yaml": ["shared_actor_family"],
+                 "coordinated_shared_decoder.yaml": ["shared_decoder_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
 
 

@@ -1,0 +1,79 @@
+activation: relu
+actor_hidden:
+- 64
+- 64
+actor_lr: 0.0001
+actor_q: own
+agent_batch: own
+agent_updates: joint
+agents: 10
+algo: fle
+batch_size: 256
+beta: 0.01
+buffer_size: 200000
+checkpoint_every: 25000
+checkpoint_replay: true
+commander_hidden:
+- 128
+- 128
+commander_lr: null
+critic_hidden:
+- 128
+- 128
+critic_lr: 0.001
+device: auto
+env: waterworld
+env_preset: paper
+env_settings: {}
+env_workers: 0
+eval_episodes: 10
+eval_every: 10000
+eval_latent: sample
+eval_modes: all
+gamma: 0.95
+grad_clip: 0.5
+grad_clip_scope: global
+init: normal
+init_gain: 1.0
+latent_corr: 0.85
+latent_dim: 15
+latent_hold: 1
+latent_skip: 0.5
+learning_starts: 1000
+local_latent_dim: 15
+local_latent_hidden:
+- 64
+log_every: 2000
+mi_coef: 1.0
+mi_reads: joint
+mode_samples: 200
+n_envs: 8
+others_actions: batch
+ou_anneal_steps: 0
+ou_corr: 0.0
+ou_sigma: 0.2
+ou_sigma_end: null
+ou_theta: 0.15
+out_init: 0.003
+preact_l2: 0.0
+preset: cpu
+progress: false
+recipe: text
+replay_float16: false
+replay_max_mb: 512.0
+reward_norm: true
+reward_norm_mode: running_std
+seed: 0
+share_local_latent: false
+target_action: target
+tau: 0.01
+time_limit: truncate
+torch_threads: 1
+update_every: 8
+updates_per_round: 4
+versions:
+  fle: 0.1.0
+  gymnasium: 1.4.0
+  numpy: 2.4.6
+  pettingzoo: 1.27.0
+  torch: 2.13.0+cpu

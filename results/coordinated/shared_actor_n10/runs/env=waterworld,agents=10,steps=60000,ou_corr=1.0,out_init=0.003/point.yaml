@@ -1,0 +1,10 @@
+recipe: text
+eval_every: 10000
+eval_episodes: 10
+log_every: 2000
+checkpoint_every: 25000
+env: waterworld
+agents: 10
+steps: 60000
+ou_corr: 1.0
+out_init: 0.003

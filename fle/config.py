@@ -304,7 +304,7 @@ def validate(cfg: Config) -> Config:
     if cfg.agent_updates == "sequential" and cfg.share_decoder and cfg.algo.startswith("fle"):
         raise ConfigError("agent_updates: 'sequential' steps each agent's own decoder in turn; share_decoder "
                           "gives all agents one: use 'joint'")
-    if cfg.agent_updates == "sequential" and cfg.algo in ("ps_ddpg", "ps_maddpg"):
+    if cfg.agent_updates == "sequential" and cfg.algo in ("ps_ddpg", "ps_maddpg", "ps_fle"):
         raise ConfigError(f"agent_updates: 'sequential' steps each agent's own actor in turn; {cfg.algo} has one "
                           "actor shared by all agents: use 'joint'")
     if cfg.actor_q == "all" and cfg.agent_updates == "sequential":

@@ -48,6 +48,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from fle.algos import latent_algos
 from fle.algos.exploration import OUNoise
 from fle.config import Config
 from fle.fields import ArgParser, ConfigError, bounded, parse_sets
@@ -297,7 +298,7 @@ def main(argv: list[str]) -> int:
             "algo": f"untrained {cfg.algo}, its own exploration"}[args.explore]
     if run is not None:
         how = "its own exploration" if args.explore == "algo" else (
-            "no exploration" + (" (z_g = mu)" if cfg.algo.startswith("fle") else ""))
+            "no exploration" + (" (z_g = mu)" if cfg.algo in latent_algos() else ""))
         what = f"{cfg.algo} trained {run.env_steps:,} env steps ({args.run}), {how}"
     print(f"probe: {cfg.env} N={cfg.agents}, {what}, {args.episodes} episodes, seed {args.seed}")
     if not args.summary_only:

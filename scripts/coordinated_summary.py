@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from fle.algos import latent_algos
 from fle.analysis.plots import draw_band, pyplot
 from fle.analysis.runs import final_value, find_runs, first_and_final, mean_between
 from fle.analysis.stats import adjust, compare, mean_se, welch_above
@@ -142,7 +143,7 @@ def arm_of(config: dict) -> str | None:
 def evaluate_final(run, seed: int, episodes: int) -> None:
     """`fle eval` of the final checkpoint at one seed, kept beside the run under its mode's name;
     redone where the file kept is of an earlier checkpoint (a run extended by a later stage)."""
-    modes = ["sample", "mean"] if run.config["algo"].startswith("fle") else [None]
+    modes = ["sample", "mean"] if run.config["algo"] in latent_algos() else [None]
     for mode in modes:
         name = f"eval_{mode or 'policy'}.json"
         if kept(run, name) is not None:
@@ -303,7 +304,7 @@ def main() -> int:
                # descriptive, not a planned metric: one evaluation of 10 episodes swings by tens
                # between neighbouring evaluations, the mean over the window less so
                "eval_last": mean_se([mean_between(r, "eval/return_mean", steps - last, steps) for r in rs])}
-        fle_arm = rs[0].config["algo"].startswith("fle")
+        fle_arm = rs[0].config["algo"] in latent_algos()
         row["eval_a"] = mean_se([eval_file(r, "eval_sample.json" if fle_arm else "eval_policy.json") for r in rs])
         row["eval_mean"] = mean_se([eval_file(r, "eval_mean.json") for r in rs]) if fle_arm else (math.nan, math.nan)
         rows.append(row)

@@ -211,7 +211,7 @@ def test_fle_explores_without_action_noise_and_maddpg_with(algo):
     explored = learner.act(obs, explore=True)
     torch.manual_seed(2)
     policy = learner.act(obs)
-    assert np.allclose(explored, policy, atol=1e-6) == algo.startswith("fle")
+    assert np.allclose(explored, policy, atol=1e-6) == ALGOS[algo].cls.has_latent
 
 
 def test_eval_mean_latent_is_deterministic_and_sample_is_not():
@@ -359,6 +359,19 @@ def test_ps_maddpg_shares_one_actor_and_keeps_a_centralised_critic_per_agent():
         loss = -learner.q_own(b.obs, b.act, learner.policy(b.obs).action)[:, i].mean()
         grad = torch.autograd.grad(loss, list(learner.actor.parameters()), allow_unused=True)
         assert sum(g.abs().sum() for g in grad if g is not None) > 0
+
+
+def test_ps_fle_is_one_decoder_and_one_local_critic_for_the_team():
+    learner = make("ps_fle")
+    dec = learner.actor.decoder
+    assert dec.shared and dec.head.n_groups == dec.local.n_groups == 1  # whatever share_decoder says
+    assert learner.critic.n_groups == 1 and learner.critic.weights[0].shape[1] == OBS + ACT  # Q(o_i, a_i)
+    assert learner.per_agent_nets() == []
+    b = batch()
+    obs = b.obs.clone().requires_grad_(True)
+    q = learner.q(learner.critic, obs, b.act)
+    d_obs = torch.autograd.grad(q[:, 0].sum(), obs)[0]
+    assert d_obs[:, 0].abs().sum() > 0 and d_obs[:, 1:].abs().sum() == 0  # agent 0's own observation alone
 
 
 # -- independent DDPG: per-agent actors and per-agent local critics Q_i(o_i, a_i) -----------------

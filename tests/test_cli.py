@@ -11,6 +11,7 @@ import sys
 import pytest
 
 from conftest import TINY
+from fle.algos import ALGOS
 from fle.algos import algo_names, latent_algos
 from fle.cli import main
 from fle.envs.registry import env_names, get_env_spec
@@ -53,7 +54,7 @@ def test_smoke_every_algo_on_every_env(tmp_path, env, algo):
     r = rows(out)
     assert int(r[-1]["env_steps"]) == 200 and r[-1]["eval/return_mean"] != ""
     assert int(r[-1]["updates"]) > 0 and r[-1]["loss/critic"] != ""
-    if algo.startswith("fle"):
+    if ALGOS[algo].cls.has_latent:
         assert r[-1]["fle/kl"] != "" and r[-1]["fle/latent_std"] != ""
     assert (out / "checkpoints" / "latest.pt").exists() and (out / "checkpoints" / "best.pt").exists()
     assert any(p.name.startswith("events.out.tfevents") for p in (out / "tb").iterdir())
@@ -270,7 +271,8 @@ def test_eval_latent_on_a_run_without_a_latent_is_bad_input(tmp_path, capsys, al
     assert main(["eval", str(out), "--episodes", "1", "--latent", "mean"]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (f"error: --latent: this run's algorithm, {algo}, has no latent z_g; --latent applies only "
-                   "to fle and fle_indep runs")
+                   f"to {', '.join(latent_algos()[:-1])} and {latent_algos()[-1]} runs")
+    assert "fle_indep" in err
     assert not (out / "eval.json").exists()
 
 

@@ -82,7 +82,7 @@ def test_prior_mode_draws_z_g_from_n01_and_ignores_the_commander(monkeypatch, al
     assert z.abs().max() < 10  # not near mu
     assert z.mean().item() == pytest.approx(0.0, abs=0.05) and z.std().item() == pytest.approx(1.0, abs=0.05)
     shared = (z[:, 0] == z[:, 1]).all().item()
-    assert shared == (algo == "fle")  # one draw for the team, or one per agent without a shared latent
+    assert shared == getattr(ALGOS[algo].cls, "shared_latent", False)  # one draw for the team, or one per agent without a shared latent
     learner.eval_actor(EVAL_MODES["sample"], len(obs), np.random.default_rng(0))(obs)
     assert seen[-1].mean().item() > 1e5  # the sampled mode does follow the commander
 

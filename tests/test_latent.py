@@ -802,7 +802,7 @@ def test_diagnostics_columns_in_metrics(runs, algo):
     assert all(r["explore/action_std"] != "" and float(r["explore/action_std"]) > 0 for r in rows)
     evals = [r for r in rows if r["eval/return_mean"] != ""]
     assert evals
-    if algo.startswith("fle"):
+    if ALGOS[algo].cls.has_latent:
         for r in evals:
             values = {k: float(r[k]) for k in latent}
             assert values["fle/z_spread"] > 0 and 0 <= values["fle/saturation"] <= 1
@@ -960,13 +960,13 @@ def test_explore_action_std_is_the_std_over_steps_per_dimension_then_averaged():
 
 
 @pytest.mark.parametrize("algo,agent_updates", [(a, "joint") for a in ALGOS] +
-                         [(a, "sequential") for a in ALGOS if a not in ("ps_ddpg", "ps_maddpg")])
+                         [(a, "sequential") for a in ALGOS if a not in ("ps_ddpg", "ps_maddpg", "ps_fle")])
 def test_log_columns_name_what_update_returns(algo, agent_updates):
     """metrics.csv's columns are the learner's log_columns(): every key update() returns is one,
     and every one is either such a key, the exploration size or a latent diagnostic."""
     from fle.algos.fle import LATENT_COLUMNS
 
-    over = {"mi_coef": 1.0} if algo.startswith("fle") else {}
+    over = {"mi_coef": 1.0} if ALGOS[algo].cls.has_latent else {}
     learner = make(algo, agent_updates=agent_updates, **over)
     rows = N * B if agent_updates == "sequential" else B
     logs = learner.update(batch(rows=rows))

@@ -43,8 +43,8 @@ class Reference:
 
     def __init__(self, learner, algo):
         self.cfg, self.algo = learner.cfg, algo
-        self.fle = algo in ("fle", "fle_indep")
-        self.shared = algo == "fle"
+        self.fle = algo in ("fle", "fle_indep", "ps_fle")
+        self.shared = algo in ("fle", "ps_fle")
         m = copy.deepcopy(learner)
         self.q = m.q  # the critic's forward (its own tests check it against a plain MLP)
         self.critic, self.critic_t = m.critic, m.critic_target
@@ -239,7 +239,7 @@ def nets_by_role(learner, algo):
     single actor; a shared pi_theta1; the latent regressor), each a whole module."""
     from fle.nets import GroupedMLP
 
-    commander = learner.actor.commander.net if algo in ("fle", "fle_indep") else None
+    commander = learner.actor.commander.net if algo in ("fle", "fle_indep", "ps_fle") else None
     grouped = [m for m in learner.actor.modules() if isinstance(m, GroupedMLP)]
     own = [m for m in grouped if m.n_groups == N and m is not commander]
     shared = [m for m in grouped if m not in own]
@@ -269,7 +269,7 @@ def agent_norms(nets):
 
 @pytest.mark.parametrize("algo", ALGO_NAMES)
 def test_per_agent_clip_bounds_each_agent_and_each_shared_network_alone(algo):
-    over = {"mi_coef": 1.0} if algo in ("fle", "fle_indep") else {}
+    over = {"mi_coef": 1.0} if algo in ("fle", "fle_indep", "ps_fle") else {}
     learner = make(algo, grad_clip=CLIP, grad_clip_scope="per_agent", **over)
     own, shared = nets_by_role(learner, algo)
     params = actor_params(learner)

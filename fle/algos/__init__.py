@@ -58,7 +58,7 @@ def require_latent(algo: str, flag: str) -> None:
     not an option silently ignored."""
     if algo not in latent_algos():
         raise ConfigError(f"{flag}: this run's algorithm, {algo}, has no latent z_g; {flag} applies only to "
-                          f"{' and '.join(latent_algos())} runs")
+                          f"{', '.join(latent_algos()[:-1])} and {latent_algos()[-1]} runs")
 
 
 def unread(name: str) -> frozenset[str]:
@@ -73,6 +73,8 @@ for _spec in (
              "(Sec. 3)", NOISE_FIELDS),
     AlgoSpec("fle_indep", "fle.algos.fle:FLEIndependent", "FLE without a shared latent: one eps per agent "
              "(Sec. 4.4)", NOISE_FIELDS),
+    AlgoSpec("ps_fle", "fle.algos.fle:PSFLE", "FLE with one decoder for the team and one shared local critic "
+             "Q(o_i, a_i), as PS-DDPG's (not in the paper)", NOISE_FIELDS),
     AlgoSpec("maddpg", "fle.algos.maddpg:MADDPG", "MADDPG: per-agent actors, centralised critics, OU noise "
              "(Sec. 2.3)", LATENT_FIELDS),
     AlgoSpec("ps_ddpg", "fle.algos.maddpg:PSDDPG", "Parameter-sharing DDPG: one actor with agent index, one "

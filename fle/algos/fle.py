@@ -53,9 +53,9 @@ class PolicyDecoder(nn.Module):
     apart, which at N = 10 drift the team out of a joint capture within a few hundred updates
     (results/coordinated/README.md, "When the team parts")."""
 
-    def __init__(self, n_agents: int, obs_dim: int, act_dim: int, cfg):
+    def __init__(self, n_agents: int, obs_dim: int, act_dim: int, cfg, shared: bool | None = None):
         super().__init__()
-        self.shared = cfg.share_decoder
+        self.shared = cfg.share_decoder if shared is None else shared
         groups = 1 if self.shared else n_agents
         if self.shared:
             self.register_buffer("ids", torch.eye(n_agents))  # the one-hot index each agent reads
@@ -122,10 +122,10 @@ class FLEActor(nn.Module):
     commander is "a part of the actor"), so that the target actor, one copy of this module,
     holds the target commander too, and one soft update (Eq. 10) moves both."""
 
-    def __init__(self, cfg, n_agents: int, obs_dim: int, act_dim: int):
+    def __init__(self, cfg, n_agents: int, obs_dim: int, act_dim: int, shared_decoder: bool | None = None):
         super().__init__()
         self.commander = Commander(cfg, n_agents * obs_dim)
-        self.decoder = PolicyDecoder(n_agents, obs_dim, act_dim, cfg)
+        self.decoder = PolicyDecoder(n_agents, obs_dim, act_dim, cfg, shared=shared_decoder)
 
 
 class FLE(MADDPG):
@@ -143,7 +143,8 @@ class FLE(MADDPG):
             self.add_aux_module(self.latent_regressor, self.commander_lr)
 
     def build_actor(self, groups: int) -> nn.Module:
-        return FLEActor(self.cfg, self.n_agents, self.obs_dim, self.act_dim)
+        # a shared actor (ps_fle) is one decoder for the team, whatever share_decoder says
+        return FLEActor(self.cfg, self.n_agents, self.obs_dim, self.act_dim, True if self.share_actor else None)
 
     @property
     def commander_lr(self) -> float:
@@ -285,6 +286,17 @@ class FLE(MADDPG):
         # push fades": the decoders otherwise learn to undo the shared push)
         read = a.mean(1) if self.cfg.mi_reads == "team_mean" else a.reshape(b, -1)
         return latent_usage_loss(self.latent_regressor(obs.reshape(b, -1), read), target, self.cfg.mi_coef)
+
+
+class PSFLE(FLE):
+    """FLE on PS-DDPG's learner (our extension, not the paper's): one decoder for the team, its input
+    the agent's observation, one-hot index and z_g, trained by one local critic Q(o_i, a_i) shared
+    by all agents, the commander and z_g as in FLE (Eq. 4-6, 9 through that critic). At N = 10 on
+    Waterworld PS-DDPG's one learning signal kept the team on the food where N critics did not
+    (results/coordinated/README.md, the shared-actor and shared-decoder tests)."""
+
+    share_actor = True
+    local_critic = True
 
 
 class FLEIndependent(FLE):

@@ -65,6 +65,8 @@ ARMS = {
     # configs/coordinated_shared_decoder.yaml's: the coordinated FLE with one decoder for the team
     "FLE coordinated, one decoder": {"algo": "fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint",
                                      "share_decoder": True},
+    # configs/coordinated_ps_fle.yaml's: the coordinated FLE on PS-DDPG's learner
+    "PS-FLE coordinated": {"algo": "ps_fle", **COORDINATED, "preact_l2": 0.0, "mi_reads": "joint"},
 }
 # what a config written before a setting existed holds for it
 UNSET = {"ou_corr": 0.0, "latent_skip": 0.0, "latent_corr": 0.0, "mi_coef": 0.0, "preact_l2": 0.0, "mi_reads": "joint",
@@ -95,12 +97,16 @@ SHARED_ACTOR = [("A1", "PS-DDPG, broadcast OU + out_init", "MADDPG, broadcast OU
 # configs/coordinated_shared_decoder.yaml's family of two, Holm over its own two, the same metric
 SHARED_DECODER = [("B1", "FLE coordinated, one decoder", "FLE coordinated"),
                   ("B2", "FLE coordinated, one decoder", "PS-DDPG, broadcast OU + out_init")]
+# configs/coordinated_ps_fle.yaml's family of two, Holm over its own two, the same metric
+PS_FLE = [("P1", "PS-FLE coordinated", "PS-DDPG, broadcast OU + out_init"),
+          ("P2", "PS-FLE coordinated", "FLE coordinated")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
             "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR,
-            "shared_decoder_family": SHARED_DECODER}
+            "shared_decoder_family": SHARED_DECODER, "ps_fle_family": PS_FLE}
 # what a family compares (default: the final evaluation)
 FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last",
-                 "shared_actor_family": "captures_last", "shared_decoder_family": "captures_last"}
+                 "shared_actor_family": "captures_last", "shared_decoder_family": "captures_last",
+                 "ps_fle_family": "captures_last"}
 FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm family of four)",
                  "second_family": "The added arm's comparisons (configs/coordinated_long.yaml; a Holm family of two)",
                  "team_family": "The team-mean design's comparisons (configs/coordinated_team.yaml; a Holm family of "
@@ -113,13 +119,16 @@ FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm famil
                                         "joint captures per training episode over the last third; each test by its own rule, Holm over the two "
                                         "beside them)",
                  "shared_decoder_family": "The shared-decoder test's comparisons (configs/coordinated_shared_decoder.yaml; "
-                                          "joint captures per training episode over the last third; a Holm family of two)"}
+                                          "joint captures per training episode over the last third; a Holm family of two)",
+                 "ps_fle_family": "The PS-FLE test's comparisons (configs/coordinated_ps_fle.yaml; joint captures per "
+                                  "training episode over the last third; a Holm family of two)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],
                  "coordinated_saturation.yaml": ["saturation_family"],
                  "coordinated_shared_actor.yaml": ["shared_actor_family"],
-                 "coordinated_shared_decoder.yaml": ["shared_decoder_family"]}
+                 "coordinated_shared_decoder.yaml": ["shared_decoder_family"],
+                 "coordinated_ps_fle.yaml": ["ps_fle_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
 
 

@@ -517,7 +517,8 @@ def test_coordinated_summary_tells_every_arm_apart():
                                                                             "preact_l2": 0.001}),
             "PS-DDPG, broadcast OU + out_init": ("ps_ddpg", {"ou_corr": 1.0, "out_init": 0.003}),
             "PS-MADDPG, broadcast OU + out_init": ("ps_maddpg", {"ou_corr": 1.0, "out_init": 0.003}),
-            "FLE coordinated, one decoder": ("fle", {**coordinated, "share_decoder": True})}
+            "FLE coordinated, one decoder": ("fle", {**coordinated, "share_decoder": True}),
+            "PS-FLE coordinated": ("ps_fle", coordinated)}
     assert set(arms) == set(summary.ARMS)
     for label, (algo, sets) in arms.items():
         cfg = to_dict(make_config({"algo": algo, "recipe": "text", "env": "waterworld", "agents": 5}, sets))

@@ -1,0 +1,12 @@
+recipe: text
+eval_every: 10000
+eval_episodes: 10
+log_every: 2000
+checkpoint_every: 25000
+env: waterworld
+agents: 10
+steps: 60000
+mi_coef: 1.0
+latent_skip: 0.5
+latent_corr: 0.85
+out_init: 0.003

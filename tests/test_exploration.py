@@ -116,8 +116,8 @@ def test_require_latent_names_the_flag_the_algorithm_and_the_latent_algorithms()
     with pytest.raises(ConfigError) as err:
         require_latent("maddpg", "--latent")
     assert str(err.value) == ("--latent: this run's algorithm, maddpg, has no latent z_g; --latent applies "
-                              f"only to {' and '.join(latent_algos())} runs")
-    assert latent_algos()[:2] == ["fle", "fle_indep"]
+                              "only to fle, fle_indep and ps_fle runs")
+    assert latent_algos() == ["fle", "fle_indep", "ps_fle"]
 
 
 def test_registry_lists_every_unknown_unread_name_and_an_unknown_algorithm_reads_all():

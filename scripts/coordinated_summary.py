@@ -100,9 +100,12 @@ SHARED_DECODER = [("B1", "FLE coordinated, one decoder", "FLE coordinated"),
 # configs/coordinated_ps_fle.yaml's family of two, Holm over its own two, the same metric
 PS_FLE = [("P1", "PS-FLE coordinated", "PS-DDPG, broadcast OU + out_init"),
           ("P2", "PS-FLE coordinated", "FLE coordinated")]
+# configs/coordinated_ps_long.yaml's family of two, each member on its own metric (a fourth field)
+PS_LONG = [("Q1", "PS-FLE coordinated", "PS-DDPG, broadcast OU + out_init", "captures_last"),
+           ("Q2", "PS-FLE coordinated", "PS-DDPG, broadcast OU + out_init", "final")]
 FAMILIES = {"tests": PLANNED, "second_family": SECOND, "team_family": THIRD, "poison_family": POISON,
             "saturation_family": SATURATION, "shared_actor_family": SHARED_ACTOR,
-            "shared_decoder_family": SHARED_DECODER, "ps_fle_family": PS_FLE}
+            "shared_decoder_family": SHARED_DECODER, "ps_fle_family": PS_FLE, "ps_long_family": PS_LONG}
 # what a family compares (default: the final evaluation)
 FAMILY_METRIC = {"poison_family": "captures_last", "saturation_family": "captures_last",
                  "shared_actor_family": "captures_last", "shared_decoder_family": "captures_last",
@@ -121,14 +124,17 @@ FAMILY_TITLES = {"tests": "Planned comparisons (final evaluation; one Holm famil
                  "shared_decoder_family": "The shared-decoder test's comparisons (configs/coordinated_shared_decoder.yaml; "
                                           "joint captures per training episode over the last third; a Holm family of two)",
                  "ps_fle_family": "The PS-FLE test's comparisons (configs/coordinated_ps_fle.yaml; joint captures per "
-                                  "training episode over the last third; a Holm family of two)"}
+                                  "training episode over the last third; a Holm family of two)",
+                 "ps_long_family": "The shared learners' comparisons (configs/coordinated_ps_long.yaml; Q1 on joint "
+                                   "captures per training episode over the last window, Q2 on the final evaluation; "
+                                   "a Holm family of two)"}
 # the families each spec planned; any other spec, or none named: the first two, each where its
 # arms are present (as before configs/coordinated_team.yaml)
 SPEC_FAMILIES = {"coordinated_team.yaml": ["team_family"], "coordinated_poison.yaml": ["poison_family"],
                  "coordinated_saturation.yaml": ["saturation_family"],
                  "coordinated_shared_actor.yaml": ["shared_actor_family"],
                  "coordinated_shared_decoder.yaml": ["shared_decoder_family"],
-                 "coordinated_ps_fle.yaml": ["ps_fle_family"]}
+                 "coordinated_ps_fle.yaml": ["ps_fle_family"], "coordinated_ps_long.yaml": ["ps_long_family"]}
 DEFAULT_FAMILIES = ["tests", "second_family"]
 
 
@@ -319,16 +325,19 @@ def main() -> int:
         rows.append(row)
 
     # each spec's families of planned comparisons, each Holm-corrected over its own members
-    def compared(name: str) -> dict[str, list[float]]:  # per arm, the per-seed values family ``name`` compares
-        return {"final": finals, "captures_last": lasts}[FAMILY_METRIC.get(name, "final")]
-
+    # per arm, the per-seed values of each metric a family member may compare: its own where it
+    # names one (a fourth field), else its family's
+    metrics = {"final": finals, "captures_last": lasts}
     families = {}
     for name in SPEC_FAMILIES.get(Path(spec).name, DEFAULT_FAMILIES):
-        values = compared(name)
-        families[name] = [(n, a, b, compare(values[a], values[b])) for n, a, b in FAMILIES[name]
-                          if a in values and b in values]
+        families[name] = []
+        for n, a, b, *own in FAMILIES[name]:
+            metric = own[0] if own else FAMILY_METRIC.get(name, "final")
+            values = metrics[metric]
+            if a in values and b in values:
+                families[name].append((n, a, b, compare(values[a], values[b]), metric))
     for family in families.values():
-        adjust([c for *_, c in family])
+        adjust([c for _, _, _, c, _ in family])
 
     spread = logged(arms, "train/spread", steps)
     lines = [f"# Coordinated exploration: {env}, N = {agents}, {steps:,} env steps per run", "",
@@ -354,10 +363,9 @@ def main() -> int:
                      f"{fmt(*r['captures_first'])} | {fmt(*r['captures_last'])} | {fmt(*r['action_std'], digits=3)} | {fmt(*r['corr'], digits=3)} | "
                      f"{fmt(*r['corr_last'], digits=3)} | {fmt(*r['eval_a'])} | {fmt(*r['eval_mean'])} | "
                      f"{fmt(*r['eval_last'])} |" + (f" {fmt(*r['spread_last'], digits=3)} |" if spread else ""))
-    def test_rows(key, family):
-        values = compared(key)
-        for name, a, b, c in family:
-            diff = np.mean(values[a]) - np.mean(values[b])
+    def test_rows(family):
+        for name, a, b, c, metric in family:
+            diff = np.mean(metrics[metric][a]) - np.mean(metrics[metric][b])
             yield (f"| {name} | {a} | {b} | {diff:.2f} | {c.t:.2f} | {fmt_p(c.p)} | {c.u:.1f} | {fmt_p(c.p_mw)} | "
                    f"{fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
 
@@ -365,13 +373,14 @@ def main() -> int:
         if family:
             lines += ["", f"## {FAMILY_TITLES[key]}", "",
                       "| | a | b | a - b | t | p (Welch) | U | p (MW) | Holm p (Welch) | Holm p (MW) |",
-                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(key, family)]
+                      "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |", *test_rows(family)]
     if args.along or args.window:
         lines += ["", *by_window({k: v for k, v in arms.items() if v}, steps, args.along or args.window, args.stat)]
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     (out / "comparisons.json").write_text(json.dumps({
         "env": env, "agents": agents, "steps": steps, "arms": rows,
-        "finals": finals, "captures_last": lasts, **{key: [{"name": n, "a": a, "b": b, **c.row()} for n, a, b, c in family]
+        "finals": finals, "captures_last": lasts, **{key: [{"name": n, "a": a, "b": b, "metric": metric, **c.row()}
+                                                            for n, a, b, c, metric in family]
                              for key, family in families.items()}},
         indent=1, default=float) + "\n")
 

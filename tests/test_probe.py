@@ -1,5 +1,6 @@
 """Issue 28: `fle probe`, the shared OU noise (ou_corr), FLE's latent_skip and explore/corr."""
 
+import csv
 import json
 import math
 import shutil
@@ -724,3 +725,47 @@ def test_probe_offset_gives_each_agent_its_own_constant_action(monkeypatch, caps
         probe_mod.main(["turnplate", "--explore", "algo", "--offset", "0.1"])
     assert main(["probe", "turnplate", "--offset", "-1"]) == 2
     assert "--offset" in capsys.readouterr().err
+
+
+def test_coordinated_summary_compares_each_member_on_its_own_metric(tmp_path, monkeypatch):
+    # configs/coordinated_ps_long.yaml's family: Q1 on joint captures over the last window, Q2 on the
+    # final evaluation, one Holm family. The runs' tables are rewritten with known values, so that
+    # the two metrics point opposite ways and a member read on the other's metric shows it.
+    from conftest import TINY
+    from test_report import script
+
+    summary = script("coordinated_summary")
+    arms = {"fle": (["--algo", "ps_fle", "--set", "mi_coef=1", "--set", "latent_skip=0.5", "--set", "latent_corr=0.85",
+                     "--set", "out_init=0.003"], [(3.0, 10.0), (4.0, 12.0)]),
+            "ddpg": (["--algo", "ps_ddpg", "--set", "ou_corr=1", "--set", "out_init=0.003"], [(1.0, 20.0), (2.0, 22.0)])}
+    for name, (sets, values) in arms.items():
+        for seed, (captures, final) in enumerate(values):
+            run = tmp_path / "runs" / name / f"s{seed}"
+            assert main(["train", "--env", "waterworld", "--agents", "2", "--steps", "60", "--seed", str(seed),
+                         "--out", str(run), *TINY, *sets, "--set", "env.max_steps=20", "--set", "eval_every=60",
+                         "--set", "eval_episodes=1"]) == 0
+            with open(run / "metrics.csv", newline="") as f:
+                rows = list(csv.DictReader(f))
+            for row in rows:
+                if row.get("train/captures", "") != "":
+                    row["train/captures"] = str(captures)
+                if row.get("eval/return_mean", "") != "":
+                    row["eval/return_mean"] = str(final)
+            with open(run / "metrics.csv", "w", newline="") as f:
+                writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+                writer.writeheader()
+                writer.writerows(rows)
+    monkeypatch.setattr(sys, "argv", ["coordinated_summary.py", str(tmp_path / "runs"), "--out", str(tmp_path / "out"),
+                                      "--spec", "configs/coordinated_ps_long.yaml", "--window", "60"])
+    assert summary.main() == 0
+    data = json.loads((tmp_path / "out" / "comparisons.json").read_text())
+    q1, q2 = data["ps_long_family"]
+    assert (q1["name"], q1["metric"], q2["name"], q2["metric"]) == ("Q1", "captures_last", "Q2", "final")
+    assert q1["t"] > 0 > q2["t"]  # more captures, a lower final evaluation
+    from scipy import stats
+    assert q2["p"] == pytest.approx(stats.ttest_ind([10.0, 12.0], [20.0, 22.0], equal_var=False).pvalue)
+    low = min(q1, q2, key=lambda c: c["p"])  # Holm over the two: the smaller p times two
+    assert low["p_holm"] == pytest.approx(min(1.0, 2 * low["p"]))
+    table = (tmp_path / "out" / "comparisons.md").read_text()
+    assert "| Q1 | PS-FLE coordinated | PS-DDPG, broadcast OU + out_init | 2.00 |" in table
+    assert "| Q2 | PS-FLE coordinated | PS-DDPG, broadcast OU + out_init | -10.00 |" in table

@@ -21,8 +21,9 @@
 # resumes each run from its final checkpoint with its replay buffer. Each stage is read out with the
 # same tests and reported as what it is.
 #
-#   fle sweep configs/coordinated_ps_long.yaml --out runs/coordinated_ps_long --workers 2 --set steps=200000
-#   python scripts/coordinated_summary.py runs/coordinated_ps_long --out results/coordinated/ps_long_n10_200k --spec configs/coordinated_ps_long.yaml --window 100000 --evaluate
+#   fle sweep configs/coordinated_ps_long.yaml --out runs/coordinated_ps_long --workers 2 --only agents=10 --set steps=200000
+#   python scripts/coordinated_summary.py runs/coordinated_ps_long --out results/coordinated/ps_long_n10_200k --agents 10 --spec configs/coordinated_ps_long.yaml --window 100000 --evaluate
+#   (then --only agents=5 and --agents 5, below)
 #
 # Metrics, fixed in advance: joint captures per training episode over the first 100,000 steps and
 # over the last 100,000 (issue 28's windows); the final evaluation return (10 episodes; PS-FLE with
@@ -36,6 +37,11 @@
 # either favours PS-DDPG by both tests; otherwise "not shown at this budget". Whether each arm learns:
 # its final evaluation above its first (Welch, one-sided, p < 0.05), read out per arm, outside the
 # family. No default changes from this spec.
+#
+# Added 2026-12-25, before any run of it, while N = 10's first stage ran: the same two arms, metrics,
+# comparisons (Q1, Q2, their own Holm family) and rule at N = 5, where PS-DDPG with independent OU
+# made joint captures early at 500,000 steps (results/coordinated/long_n5_500k/) and the shared
+# designs were not run.
 recipe: text
 steps: 500000
 eval_every: 10000
@@ -47,3 +53,6 @@ replay_max_mb: 1024   # N = 10's full buffer stays in the checkpoint a stage res
 sweep:
   - {env: [waterworld], agents: [10], algo: [ps_fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
   - {env: [waterworld], agents: [10], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}
+  # N = 5 (added as above)
+  - {env: [waterworld], agents: [5], algo: [ps_fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [5], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}

@@ -23,7 +23,7 @@
 #
 #   fle sweep configs/coordinated_ps_long.yaml --out runs/coordinated_ps_long --workers 2 --only agents=10 --set steps=200000
 #   python scripts/coordinated_summary.py runs/coordinated_ps_long --out results/coordinated/ps_long_n10_200k --agents 10 --spec configs/coordinated_ps_long.yaml --window 100000 --evaluate
-#   (then --only agents=5 and --agents 5, below)
+#   (then --only agents=5 and --agents 5, and agents=2, below)
 #
 # Metrics, fixed in advance: joint captures per training episode over the first 100,000 steps and
 # over the last 100,000 (issue 28's windows); the final evaluation return (10 episodes; PS-FLE with
@@ -42,6 +42,7 @@
 # comparisons (Q1, Q2, their own Holm family) and rule at N = 5, where PS-DDPG with independent OU
 # made joint captures early at 500,000 steps (results/coordinated/long_n5_500k/) and the shared
 # designs were not run.
+# Added 2026-12-25, before any run of it, while N = 10's first stage ran: the same at N = 2.
 recipe: text
 steps: 500000
 eval_every: 10000
@@ -56,3 +57,6 @@ sweep:
   # N = 5 (added as above)
   - {env: [waterworld], agents: [5], algo: [ps_fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
   - {env: [waterworld], agents: [5], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}
+  # N = 2 (added as above)
+  - {env: [waterworld], agents: [2], algo: [ps_fle], mi_coef: [1.0], latent_skip: [0.5], latent_corr: [0.85], out_init: [0.003]}
+  - {env: [waterworld], agents: [2], algo: [ps_ddpg], ou_corr: [1.0], out_init: [0.003]}

@@ -1,5 +1,6 @@
 """Why a coordinated FLE's perturbations stop being shared (issue 28): split what the latent adds
-to the actions of a run with ``latent_skip`` into its two paths, at the run's checkpoint.
+to the actions of a run with ``latent_skip`` (FLE or PS-FLE) into its two paths, at the run's
+checkpoint.
 
 FLE's action is a_i = tanh(h_i(o_i, z_i(o_i, z_g)) + W_i z_g): z_g reaches it through the decoder
 networks (h_i, z_i: agent-specific, nonlinear) and through the linear map W_i (all W_i equal at
@@ -46,20 +47,21 @@ VARIANTS = ("full", "skip", "decoder", "skip_linear", "tied")
 def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     trained = read_trained(run_dir)
     cfg = trained.cfg
-    if cfg.algo != "fle" or cfg.latent_skip == 0:
-        raise RunError(f"'{run_dir}' needs to be an FLE run with latent_skip > 0 (got {cfg.algo}, "
+    if cfg.algo not in ("fle", "ps_fle") or cfg.latent_skip == 0:
+        raise RunError(f"'{run_dir}' needs to be an FLE or PS-FLE run with latent_skip > 0 (got {cfg.algo}, "
                        f"latent_skip {cfg.latent_skip})")
     rng = seed_everything(seed)
     env = make_env(cfg, episodes, seed)
     learner = trained.learner(env)
     learner.start_exploring(episodes, rng)
     dec = learner.actor.decoder
-    w = dec.skip.weights[0]  # [N, latent_dim, act_dim]
+    n, a = env.n_agents, env.act_dim
+    # [N, latent_dim, act_dim]; one decoder for the team (ps_fle, share_decoder) is one W for all
+    w = dec.skip.weights[0].expand(n, -1, -1) if dec.shared else dec.skip.weights[0]
     flat = w.reshape(w.shape[0], -1)
     cos = torch.nn.functional.cosine_similarity(flat[:, None], flat[None], dim=-1)
     iu = torch.triu_indices(w.shape[0], w.shape[0], 1)
     tied_w = w.mean(0, keepdim=True).expand_as(w)
-    n, a = env.n_agents, env.act_dim
     stats = {v: PerturbationStats(episodes, n, a) for v in VARIANTS}
     paths = PerturbationStats(episodes, 2 * n, a)  # the skip and decoder parts as 2N "agents"
     saturated, counted = 0.0, 0
@@ -72,9 +74,12 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             z, mu, _ = learner.sample_z(o, target=False, eps=eps)
             m = mu.unsqueeze(1).expand_as(z)
 
+            # what the decoder networks read: one decoder for the team reads each agent's index too
+            o_in = torch.cat([o, dec.ids.expand(o.shape[0], -1, -1)], -1) if dec.shared else o
+
             def head(zz):  # the decoder networks' pre-activation at z_g = zz
-                z_i = dec.local(torch.cat([o, zz], -1))
-                return dec.head(torch.cat([o, z_i], -1), preact=True)[1]
+                z_i = dec.local(torch.cat([o_in, zz], -1))
+                return dec.head(torch.cat([o_in, z_i], -1), preact=True)[1]
 
             def skip(zz, weights):
                 return torch.einsum("bnl,nla->bna", zz, weights) + dec.skip.biases[0].transpose(0, 1)
@@ -137,7 +142,7 @@ def team_mean_std(stats: PerturbationStats) -> float:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("runs", nargs="+", help="run folders of FLE with latent_skip")
+    p.add_argument("runs", nargs="+", help="run folders of FLE or PS-FLE with latent_skip")
     p.add_argument("--episodes", type=int, default=8)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", help="write the rows here")

@@ -435,6 +435,22 @@ def test_latent_decorrelation_splits_the_perturbation_and_tied_maps_change_nothi
     assert tied["skip_linear_corr"] == pytest.approx(1.0, abs=1e-6)  # one map, one z_g: one push
 
 
+def test_latent_decorrelation_splits_ps_fle_through_its_one_decoder(tmp_path):
+    # ps_fle: one decoder for the team, which reads each agent's index, and one W. The split must be
+    # that decoder's own forward pass (decompose asserts it on the first step) and its linear path
+    # one push for the team, exactly: every agent's W is the one W.
+    from conftest import TINY
+    from test_report import script
+
+    run = tmp_path / "ps_fle"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100", "--out",
+                 str(run), *TINY, "--set", "latent_skip=0.5", "--set", "latent_corr=0.85", "--set", "mi_coef=1"]) == 0
+    split = script("latent_decorrelation").decompose(str(run), episodes=2, seed=0)
+    assert split["skip_cos"] == pytest.approx(1.0) and split["skip_linear_corr"] == pytest.approx(1.0, abs=1e-6)
+    assert split["tied_std"] == pytest.approx(split["full_std"], rel=1e-5)  # tying one map changes nothing
+    assert split["full_std"] > 0 and split["decoder_std"] > 0
+
+
 def test_latent_decorrelation_tells_paths_that_cancel_from_paths_that_add():
     # paths_corr / common_corr: corr(skip_i, decoder_i) and corr of the team means, from the sums
     from test_report import script
@@ -487,7 +503,7 @@ def test_latent_decorrelation_refuses_a_run_without_the_skip_path(trained_run, c
 
     assert script("latent_decorrelation").main([str(trained_run)]) == 2
     err = capsys.readouterr().err
-    assert "needs to be an FLE run with latent_skip > 0 (got maddpg" in err and err.count("\n") == 1
+    assert "needs to be an FLE or PS-FLE run with latent_skip > 0 (got maddpg" in err and err.count("\n") == 1
 
 
 def test_coordinated_summary_tells_every_arm_apart():
@@ -629,7 +645,7 @@ def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(t
     assert main(["eval", str(other), "--latent", "mean", "--episodes", "1"]) == 2
     err = capsys.readouterr().err
     assert "--latent" in err and "damaged" not in err and err.count("\n") == 1
-    with pytest.raises(RunError, match="needs to be an FLE run"):
+    with pytest.raises(RunError, match="needs to be an FLE or PS-FLE run"):
         script("latent_decorrelation").decompose(str(other), episodes=1, seed=0)
     assert main(["eval", str(other), "--episodes", "1"]) == 2  # and the damage, once it is read
     assert "is damaged" in capsys.readouterr().err

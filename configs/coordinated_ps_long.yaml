@@ -6,9 +6,9 @@
 # broadcast OU + out_init (2.26 ± 0.29 against 0.90 ± 0.09, Holm p 0.0072 / 0.019), the only
 # N = 10 test so far where a commander added to anything. But its captures fell along the run
 # (11.6 per episode over the first 10,000 steps, 2.0 over the last 10,000; the windows' size
-# corrected after the runs) and so did its evaluations, to 42 ± 33 at 60,000, not above PS-DDPG's 54. Whether the lead holds, and whether either learns,
-# past the budget where it was seen is what this spec asks, at the first stage of issue 28's
-# 500,000-step budget.
+# corrected after the runs) and so did its evaluations, to 42 ± 33 at 60,000, not above
+# PS-DDPG's 54. Whether the lead holds, and whether either learns, past the budget where it was
+# seen is what this spec asks, at the first stage of issue 28's 500,000-step budget.
 #
 # Arms, 5 seeds each (seeds 0-4), in the order they run; configs/coordinated_ps_fle.yaml's and
 # configs/coordinated_shared_actor.yaml's arms, unchanged but for the budget:

@@ -74,8 +74,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             z, mu, _ = learner.sample_z(o, target=False, eps=eps)
             m = mu.unsqueeze(1).expand_as(z)
 
-            # what the decoder networks read: one decoder for the team reads each agent's index too
-            o_in = torch.cat([o, dec.ids.expand(o.shape[0], -1, -1)], -1) if dec.shared else o
+            o_in = dec.indexed(o)  # what the decoder networks read (with each agent's index if shared)
 
             def head(zz):  # the decoder networks' pre-activation at z_g = zz
                 z_i = dec.local(torch.cat([o_in, zz], -1))

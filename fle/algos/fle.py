@@ -76,13 +76,19 @@ class PolicyDecoder(nn.Module):
     def forward(self, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """``obs`` ``[B, N, obs_dim]``, ``z_g`` ``[B, N, latent_dim]`` -> ``[B, N, act_dim]`` (and the
         pre-tanh output with ``preact``)."""
-        if self.shared:
-            obs = torch.cat([obs, self.ids.to(obs.dtype).expand(obs.shape[0], -1, -1)], -1)
+        obs = self.indexed(obs)
         z_i = self.local(torch.cat([obs, z_g], -1))
         x = torch.cat([obs, z_i], -1)
         if self.skip is None:
             return self.head(x, preact=preact)
         return self._with_skip(self.head(x, preact=True)[1] + self.skip(z_g), preact)
+
+    def indexed(self, obs: torch.Tensor) -> torch.Tensor:
+        """What the networks read of ``obs`` ``[B, N, obs_dim]``: one decoder for the team reads each
+        agent's one-hot index beside its observation; N decoders read the observation alone."""
+        if not self.shared:
+            return obs
+        return torch.cat([obs, self.ids.to(obs.dtype).expand(obs.shape[0], -1, -1)], -1)
 
     def agent_forward(self, agent: int, obs: torch.Tensor, z_g: torch.Tensor, preact: bool = False):
         """Agent ``agent``'s decoder alone: ``obs`` ``[B, obs_dim]``, ``z_g`` ``[B, latent_dim]`` ->

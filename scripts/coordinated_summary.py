@@ -28,6 +28,7 @@ from fle.analysis.runs import final_value, find_runs, first_and_final, mean_betw
 from fle.analysis.stats import adjust, compare, mean_se, welch_above
 from fle.analysis.tables import fmt, fmt_p
 from fle.cli import main as fle_main
+from fle.fields import ConfigError
 from fle.system import cpu_model
 
 COORDINATED = {"latent_skip": 0.5, "latent_corr": 0.85, "out_init": 0.003, "mi_coef": 1.0}
@@ -271,9 +272,12 @@ def main() -> int:
     ap.add_argument("--probe-after", type=int, metavar="EPISODES", help="also `fle probe --run` the final "
                     "checkpoints of four arms, EPISODES episodes each, into after_training.md")
     args = ap.parse_args()
+    try:
+        runs, _ = find_runs(args.sweep)
+    except ConfigError as exc:  # a folder that is missing or holds no run: one line, nothing written
+        fail(str(exc))
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    runs, _ = find_runs(args.sweep)
     arms: dict[str, list] = {a: [] for a in ARMS}
     seen: dict[tuple, Path] = {}
     for r in runs:

@@ -631,6 +631,14 @@ def test_coordinated_summary_reads_several_folders_but_not_one_run_twice(tmp_pat
     err = capsys.readouterr().err.strip()
     assert stop.value.code == 2 and err.count("\n") == 0
     assert "two runs of 'MADDPG, broadcast OU + out_init' seed 0" in err
+    # a folder that is not there: one line, exit 2, and no output folder made
+    monkeypatch.setattr(sys, "argv", ["coordinated_summary.py", str(tmp_path / "missing"), "--out",
+                                      str(tmp_path / "out_missing")])
+    with pytest.raises(SystemExit) as stop:
+        summary.main()
+    err = capsys.readouterr().err.strip()
+    assert stop.value.code == 2 and err.count("\n") == 0 and "is not a folder" in err
+    assert not (tmp_path / "out_missing").exists()
 
 
 def test_an_option_wrong_for_the_run_is_reported_before_its_checkpoint_is_read(trained_run, tmp_path, capsys):

@@ -42,14 +42,34 @@ from fle.runs import RunError
 from fle.training import make_env, read_trained, seed_everything
 
 VARIANTS = ("full", "skip", "decoder", "skip_linear", "tied")
+Q_COSTS = ("full", "skip", "decoder")  # the perturbations whose value cost is read in the critic
 
 
-def decompose(run_dir: str, episodes: int, seed: int) -> dict:
+def read_skip_run(run_dir: str):
+    """The run read back, checked to be FLE or PS-FLE with the linear path (``latent_skip``)."""
     trained = read_trained(run_dir)
     cfg = trained.cfg
     if cfg.algo not in ("fle", "ps_fle") or cfg.latent_skip == 0:
         raise RunError(f"'{run_dir}' needs to be an FLE or PS-FLE run with latent_skip > 0 (got {cfg.algo}, "
                        f"latent_skip {cfg.latent_skip})")
+    return trained
+
+
+def write_rows(rows: list[dict], cols: list[str], cell, json_path: str | None) -> None:
+    """The rows as a markdown table on stdout (``cell(row, col)`` -> text), and as json."""
+    print("| run | " + " | ".join(cols) + " |")
+    print("| --- |" + " --- |" * len(cols))
+    for r in rows:
+        print(f"| {r['run']} | " + " | ".join(cell(r, c) for c in cols) + " |")
+    if json_path:
+        with open(json_path, "w", encoding="utf-8") as fh:
+            json.dump(rows, fh, indent=1)
+            fh.write("\n")
+
+
+def decompose(run_dir: str, episodes: int, seed: int) -> dict:
+    trained = read_skip_run(run_dir)
+    cfg = trained.cfg
     rng = seed_everything(seed)
     env = make_env(cfg, episodes, seed)
     learner = trained.learner(env)
@@ -65,6 +85,8 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     stats = {v: PerturbationStats(episodes, n, a) for v in VARIANTS}
     paths = PerturbationStats(episodes, 2 * n, a)  # the skip and decoder parts as 2N "agents"
     saturated, counted = 0.0, 0
+    q_cost = dict.fromkeys(Q_COSTS, 0.0)
+    q_sum, q_sq = 0.0, 0.0
     finished = np.zeros(episodes, bool)
     obs = env.reset(seed=seed)
     with torch.no_grad():
@@ -99,6 +121,12 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             for k, d in parts.items():
                 stats[k].add(d.numpy(), live)
             paths.add(torch.cat([parts["skip"], parts["decoder"]], 1).numpy(), live)
+            q_base = learner.q_own(o, base, base)  # [B, N]
+            for k in Q_COSTS:
+                lost = (q_base - learner.q_own(o, base, base + parts[k])).mean(1)
+                q_cost[k] += float(lost.numpy()[live].sum())
+            q_live = q_base.numpy()[live]
+            q_sum, q_sq = q_sum + float(q_live.mean(1).sum()), q_sq + float((q_live ** 2).mean(1).sum())
             saturated += float((pre_full.abs() > 2).float().mean((1, 2)).numpy()[live].sum())
             counted += int(live.sum())
             res = env.step(np.ascontiguousarray(np.clip(act.numpy(), -1, 1), np.float32))
@@ -108,7 +136,9 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     out = {"run": run_dir, "env_steps": trained.env_steps, "agents": n,
            "skip_cos": float(cos[iu[0], iu[1]].mean().detach()), "skip_norm": float(w.norm(dim=1).mean().detach()),
            "saturated": saturated / max(counted, 1), **path_correlations(paths, n),
-           "common_full_std": team_mean_std(stats["full"])}
+           "common_full_std": team_mean_std(stats["full"]),
+           **{f"q_cost_{k}": v / max(counted, 1) for k, v in q_cost.items()},
+           "q_std": math.sqrt(max(q_sq / max(counted, 1) - (q_sum / max(counted, 1)) ** 2, 0.0))}
     for k, s in stats.items():
         out[f"{k}_std"], out[f"{k}_corr"] = float(np.nanmean(s.action_std())), float(np.nanmean(s.corr()))
     return out
@@ -153,15 +183,8 @@ def main(argv=None) -> int:
         print(f"latent_decorrelation: {exc}", file=sys.stderr)
         return 2
     cols = ["env_steps", "skip_cos", "skip_norm", "saturated", "paths_corr", "common_corr", "common_skip_std",
-            "common_decoder_std", "common_full_std"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
-    print("| run | " + " | ".join(cols) + " |")
-    print("| --- |" + " --- |" * len(cols))
-    for r in rows:
-        print(f"| {r['run']} | " + " | ".join(f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]) for c in cols) + " |")
-    if args.json:
-        with open(args.json, "w", encoding="utf-8") as fh:
-            json.dump(rows, fh, indent=1)
-            fh.write("\n")
+            "common_decoder_std", "common_full_std", "q_cost_full", "q_cost_skip", "q_cost_decoder", "q_std"] + [f"{v}_{m}" for v in VARIANTS for m in ("std", "corr")]
+    write_rows(rows, cols, lambda r, c: f"{r[c]:.3g}" if isinstance(r[c], float) else str(r[c]), args.json)
     return 0
 
 

@@ -451,6 +451,105 @@ def test_latent_decorrelation_splits_ps_fle_through_its_one_decoder(tmp_path):
     assert split["full_std"] > 0 and split["decoder_std"] > 0
 
 
+def test_latent_decorrelation_reads_what_each_path_costs_in_the_critic(tmp_path, monkeypatch):
+    # q_cost_*: Q_i(a(mu)) - Q_i(a(mu) + d_i). A ps_fle run with its decoder's output layer, the
+    # commander's heads and the linear path's bias set to zero acts a = tanh(W z_g), z_g = eps ~
+    # N(0, I), about a(mu) = 0; under Q(o, a) = -|a|^2 the full and linear paths then cost E|tanh(W
+    # eps)|^2 and the decoder path, which no longer moves the action, costs nothing.
+    from conftest import TINY
+    from test_report import script
+
+    from fle.algos.maddpg import MADDPG
+    from fle.runs import save_checkpoint
+    from fle.training import read_trained
+
+    run = tmp_path / "ps_fle"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100", "--out",
+                 str(run), *TINY, "--set", "latent_skip=0.5"]) == 0
+    split = script("latent_decorrelation").decompose
+    trained = split(str(run), episodes=2, seed=0)  # the run's own critic: finite costs, a spread of Q
+    assert all(math.isfinite(trained[f"q_cost_{k}"]) for k in ("full", "skip", "decoder")) and trained["q_std"] > 0
+    saved = read_trained(run)
+    learner = saved.learner()
+    dec, commander = learner.actor.decoder, learner.actor.commander.net
+    with torch.no_grad():
+        for t in (dec.head.weights[-1], dec.head.biases[-1], commander.weights[-1], commander.biases[-1],
+                  dec.skip.biases[0]):
+            t.zero_()
+        w = dec.skip.weights[0][0].clone()  # [latent_dim, act_dim], the team's one map
+    save_checkpoint(saved.path, {**saved.state, "learner": learner.full_state()})
+    monkeypatch.setattr(MADDPG, "q_own", lambda self, obs, batch_act, new_act: -(new_act ** 2).sum(-1))
+    got = split(str(run), episodes=2, seed=0)
+    eps = torch.randn(200_000, w.shape[0], generator=torch.Generator().manual_seed(1))
+    expected = float((torch.tanh(eps @ w) ** 2).sum(-1).mean())
+    assert got["q_cost_decoder"] == 0.0 and got["q_cost_skip"] == pytest.approx(got["q_cost_full"], rel=1e-6)
+    assert got["q_cost_full"] == pytest.approx(expected, rel=0.15)
+    assert got["q_std"] == pytest.approx(0.0, abs=1e-6)  # Q(a(mu)) = Q(0) = 0 at every state
+
+
+def test_push_drivers_first_order_change_is_what_a_small_step_does(tmp_path):
+    # scripts/push_drivers.py: dR for a term is -g_term . P grad R, the change of the team's paths'
+    # alignment R under a step -lr P g_term (P: a positive diagonal, Adam's preconditioner) on the
+    # decoder networks, divided by lr, for small lr; checked in float64 against the step itself, for
+    # both terms.
+    from conftest import TINY
+    from test_report import script
+
+    from fle.training import make_env, read_trained
+
+    run = tmp_path / "ps_fle"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100", "--out",
+                 str(run), *TINY, "--set", "latent_skip=0.5", "--set", "mi_coef=1"]) == 0
+    drv = script("push_drivers")
+    trained = read_trained(run)
+    env = make_env(trained.cfg, 2, 0)
+    learner = trained.learner(env)
+    learner.start_exploring(2, np.random.default_rng(0))
+    states, acted = drv.visited_states(learner, env, 2, 0)
+    env.close()
+    assert len(states) == len(acted) > 0 and states.shape[1:] == (3, env.obs_dim)
+    learner = learner.double()
+    learner.critic.requires_grad_(False)
+    params = drv.decoder_networks(learner)
+    assert not any(p is q for p in params for q in learner.actor.decoder.skip.parameters())
+    gen = torch.Generator().manual_seed(0)
+    precond = [0.5 + torch.rand(p.shape, generator=gen, dtype=p.dtype) for p in params]
+    o, a = states[:256].double(), acted[:256].double()
+    torch.manual_seed(3)
+    r0, moves = drv.first_order(learner, params, precond, o, a)
+    assert -1 <= r0 <= 1
+    assert set(moves) == {"q", "usage"}  # preact_l2 is 0: no such term
+    lr = 1e-6
+    for term in ("q", "usage"):
+        torch.manual_seed(3)
+        drv.push_alignment(learner, o)  # the same draws as first_order's, in its order
+        loss = drv.update_terms(learner, o, a)[term]
+        grads = torch.autograd.grad(loss, params, allow_unused=True)
+        saved = [p.detach().clone() for p in params]
+        with torch.no_grad():
+            for p, g, d in zip(params, grads, precond):
+                if g is not None:
+                    p -= lr * d * g
+        torch.manual_seed(3)
+        r1 = float(drv.push_alignment(learner, o).detach())
+        with torch.no_grad():
+            for p, s in zip(params, saved):
+                p.copy_(s)
+        assert moves[term]["dR_adam"] != 0
+        assert (r1 - r0) / lr == pytest.approx(moves[term]["dR_adam"], rel=1e-3)
+
+
+def test_push_drivers_bad_input_is_one_line_and_exit_2(trained_run, capsys):
+    from test_report import script
+
+    drv = script("push_drivers")
+    assert drv.main([str(trained_run)]) == 2
+    assert "needs to be an FLE or PS-FLE run with latent_skip > 0 (got maddpg" in (err := capsys.readouterr().err)
+    assert err.count("\n") == 1
+    assert drv.main([str(trained_run), "--batches", "0"]) == 2
+    assert capsys.readouterr().err == "push_drivers: --batches must be at least 1 (got 0)\n"
+
+
 def test_latent_decorrelation_tells_paths_that_cancel_from_paths_that_add():
     # paths_corr / common_corr: corr(skip_i, decoder_i) and corr of the team means, from the sums
     from test_report import script

@@ -67,6 +67,27 @@ def write_rows(rows: list[dict], cols: list[str], cell, json_path: str | None) -
             fh.write("\n")
 
 
+def team_maps(dec, n: int) -> torch.Tensor:
+    """Each agent's linear map W_i, ``[N, latent_dim, act_dim]``; one decoder for the team (ps_fle,
+    share_decoder) is one W for all."""
+    return dec.skip.weights[0].expand(n, -1, -1) if dec.shared else dec.skip.weights[0]
+
+
+def paths_at(dec, obs: torch.Tensor):
+    """The two paths by which z_g reaches the pre-activation at ``obs``: ``head(z)``, the decoder
+    networks' (their input z_g moves), and ``skip(z, W)``, the linear path's, W z + b."""
+    o_in = dec.indexed(obs)  # what the decoder networks read (with each agent's index if shared)
+
+    def head(zz):
+        z_i = dec.local(torch.cat([o_in, zz], -1))
+        return dec.head(torch.cat([o_in, z_i], -1), preact=True)[1]
+
+    def skip(zz, weights):
+        return torch.einsum("bnl,nla->bna", zz, weights) + dec.skip.biases[0].transpose(0, 1)
+
+    return head, skip
+
+
 def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     trained = read_skip_run(run_dir)
     cfg = trained.cfg
@@ -76,8 +97,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
     learner.start_exploring(episodes, rng)
     dec = learner.actor.decoder
     n, a = env.n_agents, env.act_dim
-    # [N, latent_dim, act_dim]; one decoder for the team (ps_fle, share_decoder) is one W for all
-    w = dec.skip.weights[0].expand(n, -1, -1) if dec.shared else dec.skip.weights[0]
+    w = team_maps(dec, n)
     flat = w.reshape(w.shape[0], -1)
     cos = torch.nn.functional.cosine_similarity(flat[:, None], flat[None], dim=-1)
     iu = torch.triu_indices(w.shape[0], w.shape[0], 1)
@@ -95,16 +115,7 @@ def decompose(run_dir: str, episodes: int, seed: int) -> dict:
             eps = learner.noise.sample() if learner.noise is not None else None
             z, mu, _ = learner.sample_z(o, target=False, eps=eps)
             m = mu.unsqueeze(1).expand_as(z)
-
-            o_in = dec.indexed(o)  # what the decoder networks read (with each agent's index if shared)
-
-            def head(zz):  # the decoder networks' pre-activation at z_g = zz
-                z_i = dec.local(torch.cat([o_in, zz], -1))
-                return dec.head(torch.cat([o_in, z_i], -1), preact=True)[1]
-
-            def skip(zz, weights):
-                return torch.einsum("bnl,nla->bna", zz, weights) + dec.skip.biases[0].transpose(0, 1)
-
+            head, skip = paths_at(dec, o)
             h_z, h_mu = head(z), head(m)
             s_z, s_mu = skip(z, w), skip(m, w)
             pre_full = h_z + s_z

@@ -39,8 +39,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from latent_decorrelation import read_skip_run, write_rows  # noqa: E402  (the same runs, the same table)
+from latent_decorrelation import paths_at, read_skip_run, team_maps, write_rows  # noqa: E402  (the same split)
 
+from fle.analysis.stats import mean_se  # noqa: E402
 from fle.envs.spec import EnvError  # noqa: E402
 from fle.fields import ConfigError  # noqa: E402
 from fle.losses import actor_loss  # noqa: E402
@@ -76,20 +77,12 @@ def push_alignment(learner, obs: torch.Tensor) -> torch.Tensor:
     with torch.no_grad():
         z, mu, _ = learner.sample_z(obs, target=False)
     m = mu.unsqueeze(1).expand_as(z)
-    o_in = dec.indexed(obs)
-
-    def head(zz):
-        return dec.head(torch.cat([o_in, dec.local(torch.cat([o_in, zz], -1))], -1), preact=True)[1]
-
-    w = dec.skip.weights[0].expand(obs.shape[1], -1, -1) if dec.shared else dec.skip.weights[0]
-
-    def skip(zz):
-        return torch.einsum("bnl,nla->bna", zz, w) + dec.skip.biases[0].transpose(0, 1)
-
-    h_mu, s_mu = head(m), skip(m)
+    head, skip = paths_at(dec, obs)
+    w = team_maps(dec, obs.shape[1])
+    h_mu, s_mu = head(m), skip(m, w)
     base = torch.tanh(h_mu + s_mu)
     d_dec = (torch.tanh(head(z) + s_mu) - base).mean(1)   # [B, act_dim], the team's mean
-    d_skip = (torch.tanh(h_mu + skip(z)) - base).mean(1)
+    d_skip = (torch.tanh(h_mu + skip(z, w)) - base).mean(1)
     return (d_dec * d_skip).mean() / torch.sqrt(d_dec.pow(2).mean() * d_skip.pow(2).mean()).clamp_min(1e-12)
 
 
@@ -172,14 +165,12 @@ def drivers(run_dir: str, episodes: int, seed: int, batches: int, batch_size: in
         for k, cols in moves.items():
             for col, v in cols.items():
                 rows[k][col].append(v)
-    out = {"run": run_dir, "env_steps": trained.env_steps, "agents": env.n_agents, "states": len(states),
-           "R": float(np.mean(r_vals)), "R_se": float(np.std(r_vals, ddof=1) / math.sqrt(len(r_vals)))
-           if len(r_vals) > 1 else math.nan}
+    out = {"run": run_dir, "env_steps": trained.env_steps, "agents": env.n_agents, "states": len(states)}
+    out["R"], out["R_se"] = mean_se(r_vals)
     for k, cols in rows.items():
         for col, vals in cols.items():
             if vals:
-                out[f"{k}_{col}"] = float(np.mean(vals))
-                out[f"{k}_{col}_se"] = float(np.std(vals, ddof=1) / math.sqrt(len(vals))) if len(vals) > 1 else math.nan
+                out[f"{k}_{col}"], out[f"{k}_{col}_se"] = mean_se(vals)
     return out
 
 

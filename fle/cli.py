@@ -79,6 +79,9 @@ def build_parser() -> ArgParser:
     t.add_argument("--config", help="YAML file of settings")
     t.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a setting")
     t.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR")
+    t.add_argument("--fork", metavar="RUN_DIR", help="a new run in --out that continues RUN_DIR's latest checkpoint "
+                   "(its networks, optimisers, replay buffer and generators) with the --set changes, of the "
+                   "settings that `fle list` shows as forkable")
     t.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
     t.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -149,7 +152,10 @@ def cmd_train(args) -> int:
     from fle.runs import RunError, RunFolder
     from fle.training import check_memory, make_config, make_env, resolve_device, train
 
-    if args.resume:
+    fork = None
+    if args.fork:
+        run, fork, cfg = prepare_fork(args)
+    elif args.resume:
         run = RunFolder(args.resume)
         saved = run.read_config()
         if args.set or args.config or any(getattr(args, k) is not None for k in
@@ -187,12 +193,71 @@ def cmd_train(args) -> int:
         out.mkdir(parents=True, exist_ok=True)
         write_config(run, cfg)
     print(f"run folder: {run.path}", flush=True)
-    train(cfg, run, resume=bool(args.resume))
+    try:
+        train(cfg, run, resume=bool(args.resume), fork=fork)
+    except RunError:
+        if fork is not None and "forked_from" not in run.status():
+            shutil.rmtree(run.path)  # the checkpoint did not load: no half-made fork stays behind
+        raise
     print_evaluations(run, cfg.eval_episodes)
     status = run.status()
     if status.get("status") == "stopped" and status.get("stopped_by") == "SIGINT":
         return EXIT_INTERRUPTED  # as interrupted programs do, after the checkpoint
     return 0
+
+
+def prepare_fork(args):
+    """``fle train --fork RUN_DIR --out NEW``: NEW starts as a copy of RUN_DIR's record up to its
+    latest checkpoint (metrics.csv, TensorBoard events, best.pt) and its config with the --set
+    changes, each a ``FORKABLE`` setting; the training loads RUN_DIR's latest.pt (``restore``).
+    Returns the new run, the parent and the new config."""
+    from fle.config import FORKABLE
+    from fle.runs import RunError, RunFolder
+    from fle.training import make_config
+
+    if args.resume or args.config or any(getattr(args, k) is not None for k in
+                                         ("env", "agents", "algo", "preset", "recipe", "seed", "device")):
+        raise ConfigError("--fork continues RUN_DIR with its own config: only --out, --set (of a forkable "
+                          "setting), --steps, --overwrite and --no-progress may be given")
+    if not args.out:
+        raise ConfigError("--fork needs --out, the new run's folder")
+    parent = RunFolder(args.fork)
+    saved = parent.read_config()
+    sets = parse_sets(args.set)
+    fixed = sorted(k for k in sets if k.split(".")[0] not in FORKABLE)
+    if fixed:
+        raise ConfigError(f"--fork: {', '.join(fixed)} cannot change in a fork (the checkpoint fixes it); "
+                          f"forkable: {', '.join(sorted(FORKABLE - {'steps'}))}")
+    if not parent.latest.exists():
+        raise RunError(f"'{parent.path}' has no checkpoint to fork from")
+    at = int(parent.status().get("env_steps", 0))
+    extra = {"steps": args.steps} if args.steps is not None else {}
+    cfg = make_config(saved, sets, extra, {"out": args.out}, {"progress": False} if args.no_progress else {})
+    if cfg.steps <= at:
+        raise ConfigError(f"steps: {cfg.steps} is not above the checkpoint's {at} env steps: pass --steps above {at}")
+    out = Path(args.out)
+    if out.resolve() == parent.path.resolve():
+        raise ConfigError("--out: a fork needs a folder of its own, not RUN_DIR (use --resume to continue it)")
+    run = RunFolder(out)
+    if run.exists() and not args.overwrite:
+        raise RunError(f"'{out}' already holds a run: pass --overwrite to replace it")
+    check_writable(out)
+    if args.overwrite and out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True)
+    # the parent's record up to the checkpoint: the curves read on across the fork (rows after
+    # the checkpoint, and TensorBoard events after it, are dropped as a resume drops them)
+    for name in ("metrics.csv", "tb"):
+        src = parent.path / name
+        if src.is_dir():
+            shutil.copytree(src, out / name)
+        elif src.exists():
+            shutil.copy2(src, out / name)
+    run.checkpoints.mkdir()
+    if parent.best.exists():
+        shutil.copy2(parent.best, run.best)
+    write_config(run, cfg)
+    return run, parent, cfg
 
 
 def print_evaluations(run, episodes: int) -> None:
@@ -324,6 +389,9 @@ def cmd_list(args) -> int:
     for name, layer in RECIPES.items():
         values = ", ".join(f"{k}={v}" for k, v in layer.items()) or "(none: the fields' own defaults)"
         print(f"  {name:12s} {values}")
+    from fle.config import FORKABLE
+    print("forkable settings (fle train --fork RUN_DIR --out NEW --set KEY=VALUE):")
+    print("  " + ", ".join(sorted(FORKABLE)))
     if args.env:
         spec = get_env_spec(args.env)
         print(f"settings of {args.env} (--set env.<key>=<value>):")

@@ -202,6 +202,20 @@ LATENT_FIELDS = frozenset({"commander_hidden", "commander_lr", "latent_dim", "lo
                            "share_local_latent", "share_decoder", "latent_skip", "eval_latent"})
 NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr", "ou_sigma_end", "ou_anneal_steps"})
 
+# Settings a fork may change (``fle train --fork``): what the updates and the exploration do from the
+# checkpoint on, the evaluation and the logging. Everything else fixes the networks' shapes, the
+# env, the replay buffer or the noise's state, which a checkpoint holds as they were, or (seed,
+# the initialisation) has already acted by the checkpoint. ``mi_coef`` may start or stop the
+# latent-usage term, and ``mi_reads`` change what it reads: its regressor is dropped, or starts
+# fresh (``MADDPG.load_fork_state``).
+FORKABLE = frozenset({
+    "steps", "actor_lr", "critic_lr", "commander_lr", "gamma", "tau", "beta", "grad_clip", "grad_clip_scope",
+    "batch_size", "learning_starts", "update_every", "updates_per_round", "preact_l2", "mi_coef", "mi_reads",
+    "others_actions", "actor_q", "target_action", "agent_updates", "agent_batch",
+    "latent_corr", "latent_hold", "ou_theta", "ou_sigma", "ou_sigma_end", "ou_anneal_steps",
+    "eval_every", "eval_episodes", "eval_latent", "eval_modes", "mode_samples", "log_every", "checkpoint_every",
+})
+
 # A setting of files written before recipes: true gave fle's extensions to the fields no layer
 # set, false the fields' own; read as the recipe that does the same (fle.runs.run_settings).
 LEGACY_KEY = "algo_defaults"

@@ -15,7 +15,7 @@ import torch
 from fle.algos import ALGOS, unread
 from fle.algos.exploration import EXPLORE_COLUMNS
 from fle.buffer import ReplayBuffer
-from fle.config import Config, build_config, identity, to_dict
+from fle.config import FORKABLE, Config, build_config, identity, to_dict
 from fle.diagnostics import PROBE_COPIES, PROBE_SEED_OFFSET, latent_diagnostics, probe_states
 from fle.envs.registry import get_env_spec, resolve_settings
 from fle.envs.spec import EnvError
@@ -267,8 +267,9 @@ class StopRequested:
             signal.signal(s, h)
 
 
-def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
-    """Train ``cfg`` into ``run``; returns the final metrics row."""
+def train(cfg: Config, run: RunFolder, resume: bool = False, log=print, fork: RunFolder | None = None) -> dict:
+    """Train ``cfg`` into ``run``; returns the final metrics row. ``resume`` continues ``run``
+    from its own checkpoint, ``fork`` starts it from another run's (``restore``)."""
     device = resolve_device(cfg.device)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
@@ -276,8 +277,8 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     loop = make_loop(cfg, device)
     env, learner, counters = loop.env, loop.learner, loop.c
     obs = env.reset(seed=cfg.seed)
-    if resume:
-        obs = restore(run, cfg, loop, log)
+    if resume or fork:
+        obs = restore(run, cfg, loop, log, source=fork)
     if cfg.checkpoint_replay and (reach := loop.buffer.nbytes_at(cfg.steps)) > cfg.replay_max_mb * 2**20:
         log(f"note: the replay buffer reaches {reach / 2**20:.0f} MiB in this run, above replay_max_mb "
             f"({cfg.replay_max_mb:g} MiB): once it fills past that, checkpoints leave it out and a resume "
@@ -285,7 +286,7 @@ def train(cfg: Config, run: RunFolder, resume: bool = False, log=print) -> dict:
     run.checkpoints.mkdir(parents=True, exist_ok=True)
     with StopRequested() as stop:  # from the run's first file on: a Ctrl-C stops at a checkpoint
         metrics = MetricsWriter(run.metrics, metric_columns(learner, env))
-        tb = make_tensorboard(run, purge_step=counters.env_steps if resume else None)
+        tb = make_tensorboard(run, purge_step=counters.env_steps if resume or fork else None)
         run.set_status(status="running", env_steps=counters.env_steps)
         try:
             with make_progress(cfg, counters) as bar:
@@ -587,19 +588,26 @@ def differences(saved: dict, cfg: Config) -> list[str]:
     return sorted(k for k in {*mine, *theirs} - {"steps"} if mine.get(k) != theirs.get(k))
 
 
-def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
+def restore(run: RunFolder, cfg: Config, loop, log=print, source: RunFolder | None = None) -> np.ndarray:
     """Load ``latest.pt`` into ``loop``; record the resume in ``run.json`` (``resumes``: its
     env step and whether the replay buffer came back), since one without the buffer is a valid
-    run but no longer bitwise the uninterrupted one."""
-    state = load_checkpoint(run.latest)
+    run but no longer bitwise the uninterrupted one. With ``source``, a fork (``fle train
+    --fork``): the checkpoint is ``source``'s, its config may differ from ``cfg`` in
+    ``FORKABLE`` settings, and ``run.json`` records ``forked_from`` instead."""
+    ckpt = (source or run).latest
+    state = load_checkpoint(ckpt)
     # A setting added after the checkpoint was written ran at its default, which keeps the
     # behaviour that came before it; one written before recipes is read as a run's config.yaml is
     saved = {**FIELD_DEFAULTS, **run_settings(state["config"])[0]}
     diff = differences(saved, cfg)
-    if diff:
-        raise RunError(f"checkpoint '{run.latest}' was written with another config (differs in: {', '.join(diff)})")
+    fixed = [k for k in diff if k not in FORKABLE] if source else diff
+    if fixed:
+        raise RunError(f"checkpoint '{ckpt}' was written with another config (differs in: {', '.join(fixed)})")
     try:
-        loop.learner.load_full_state(state["learner"])
+        if source:
+            nets = loop.learner.load_fork_state(state["learner"])
+        else:
+            loop.learner.load_full_state(state["learner"])
         loop.env.load_state_dict(state["env"])
         if "buffer" in state:
             loop.buffer.load_state_dict(state["buffer"])
@@ -621,7 +629,11 @@ def restore(run: RunFolder, cfg: Config, loop, log=print) -> np.ndarray:
         log(f"resuming at {loop.c.env_steps} env steps with an empty replay buffer: the checkpoint holds none "
             f"(checkpoint_replay {cfg.checkpoint_replay}, replay_max_mb {cfg.replay_max_mb:g}), so from here "
             f"the run is valid but not bitwise the uninterrupted one")
-    run.set_status(resumes=[*run.status().get("resumes", []), {"env_steps": loop.c.env_steps, "replay": replay}])
+    if source:
+        run.set_status(forked_from={"run": str(source.path), "env_steps": loop.c.env_steps, "replay": replay,
+                                    "changed": {k: [saved.get(k), to_dict(cfg).get(k)] for k in diff}, **nets})
+    else:
+        run.set_status(resumes=[*run.status().get("resumes", []), {"env_steps": loop.c.env_steps, "replay": replay}])
     return state["obs"].numpy().copy()
 
 

@@ -434,6 +434,47 @@ class MADDPG(nn.Module):
         self.actor_opt.load_state_dict(s["actor_opt"])
         self.reward_std.load_state_dict(s["reward_std"])
 
+    def load_fork_state(self, s: dict) -> dict[str, list[str]]:
+        """A checkpoint of this learner's networks, written under settings that differ in
+        ``fle.config.FORKABLE`` ones (``fle train --fork``). Two things a plain load would get
+        wrong: an auxiliary network (``add_aux_module``) that one side has and the other lacks,
+        which is dropped from the checkpoint or starts fresh here, and each optimiser group's
+        learning rate, which is this config's, not the checkpoint's. Every other network must match
+        by name and shape. Returns the auxiliary networks ``dropped`` and ``fresh``."""
+        aux = {name for name, m in self.named_children() if any(m is a for a in self.aux_modules)}
+        own, saved = self.state_dict(), s["modules"]
+        # an auxiliary network starts fresh where the checkpoint lacks it or holds it in another
+        # shape (``mi_reads`` changes what the regressor reads)
+        fresh = sorted({k.split(".")[0] for k in own if k not in saved or saved[k].shape != own[k].shape})
+        dropped = sorted({k.split(".")[0] for k in saved if k not in own})
+        if not set(fresh) <= aux or set(dropped) & {name for name, _ in self.named_children()}:
+            raise ValueError(f"networks differ beyond the auxiliary ones (missing: {fresh}, extra: {dropped})")
+        self.load_state_dict({k: v for k, v in saved.items() if k in own and k.split(".")[0] not in fresh},
+                             strict=False)
+        self.critic_opt.load_state_dict(with_lrs(s["critic_opt"], self.critic_opt))
+        # the auxiliary groups come after the actor's own (add_aux_module): keep the saved state of
+        # the actor's groups, and of the auxiliary ones where both sides hold the same networks
+        # (where one changes, every auxiliary group's Adam state starts afresh)
+        base = len(self.actor_opt.param_groups) - len(self.aux_modules)
+        mine, theirs = self.actor_opt.state_dict(), s["actor_opt"]
+        if dropped or fresh:
+            n_base = sum(len(g["params"]) for g in theirs["param_groups"][:base])
+            theirs = {"state": {i: v for i, v in theirs["state"].items() if int(i) < n_base},
+                      "param_groups": [*theirs["param_groups"][:base], *mine["param_groups"][base:]]}
+        self.actor_opt.load_state_dict(with_lrs(theirs, self.actor_opt))
+        self.reward_std.load_state_dict(s["reward_std"])
+        return {"dropped": dropped, "fresh": fresh}
+
+
+def with_lrs(saved: dict, opt: torch.optim.Optimizer) -> dict:
+    """``saved``, an optimiser's state dict, with the learning rate of each group set to ``opt``'s
+    (a fork's config), so that a changed rate is not overwritten by the checkpoint's."""
+    if len(saved["param_groups"]) != len(opt.param_groups):
+        raise ValueError(f"the optimiser has {len(opt.param_groups)} groups, the checkpoint "
+                         f"{len(saved['param_groups'])}")
+    groups = [{**g, "lr": mine["lr"]} for g, mine in zip(saved["param_groups"], opt.param_groups)]
+    return {**saved, "param_groups": groups}
+
 
 def agent_out(out) -> PolicyOut:
     """One agent's ``group_forward`` result (with ``preact``, a pair) -> its :class:`PolicyOut`:

@@ -1,0 +1,245 @@
+"""A causal test by forks (issue 28; configs/coordinated_fork.yaml): train each seed's base run to
+the fork point, fork it into arms that differ in one setting from there (`fle train --fork`),
+train each arm in stages, and read each checkpoint with ``scripts/latent_decorrelation.py``.
+``summary`` reads the runs and the readings out as the spec fixed them.
+
+    python scripts/fork_study.py run SPEC --out RUNS [--workers 2]
+    python scripts/fork_study.py summary SPEC --runs RUNS --out RESULTS
+
+``run`` is resumable: a base or stage that is complete is kept, a stopped one resumed, a fork
+stopped before its first checkpoint forked again; a reading that exists is kept. Each base and
+each arm's chain of stages is one job; ``--workers`` run at a time, each process on one torch
+thread (the runs' own ``torch_threads``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import yaml
+
+from fle.analysis.runs import Run, mean_between
+from fle.analysis.stats import adjust, compare, mean_se
+from fle.analysis.tables import fmt, fmt_p
+from fle.runs import RunFolder, read_metrics
+from fle.system import cpu_model
+
+FLE = [sys.executable, "-m", "fle"]
+CONTROL = "as_trained"  # the spec's arm with no change, every comparison's reference
+
+
+def fail(message: str) -> None:
+    print(f"fork_study: {message}", file=sys.stderr)
+    sys.exit(2)
+
+
+def read_spec(path: str) -> dict:
+    try:
+        spec = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        fail(f"spec '{path}' cannot be read ({type(exc).__name__})")
+    for key in ("base", "stages", "arms", "readout"):
+        if not isinstance(spec, dict) or key not in spec:
+            fail(f"spec '{path}' has no '{key}' (expected base, stages, arms, readout)")
+    if CONTROL not in spec["arms"]:
+        fail(f"spec '{path}' has no arm '{CONTROL}' (the control every arm is compared with)")
+    if sorted(spec["stages"]) != spec["stages"] or spec["stages"][0] <= spec["base"]["steps"]:
+        fail("stages must rise, each above the base's steps")
+    return spec
+
+
+def status(run: Path) -> tuple[str, int]:
+    s = RunFolder(run).status()
+    return s.get("status", ""), int(s.get("env_steps", 0))
+
+
+def train(args: list[str], log: Path) -> None:
+    with log.open("a") as fh:
+        subprocess.run([*FLE, "train", *args, "--no-progress"], stdout=fh, stderr=subprocess.STDOUT, check=True)
+
+
+def read(run: Path, steps: int, out: Path, readout: dict) -> None:
+    """``latent_decorrelation`` at the run's checkpoint of ``steps`` env steps, once."""
+    if out.exists():
+        return
+    if status(run) != ("complete", steps):
+        raise RuntimeError(f"'{run}' is not complete at {steps} env steps")
+    # a process of its own: the reading seeds the global generators, which threads would share
+    done = subprocess.run([sys.executable, str(Path(__file__).with_name("latent_decorrelation.py")), str(run),
+                           "--episodes", str(readout["episodes"]), "--seed", str(readout["seed"]), "--json", str(out)],
+                          capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"latent_decorrelation failed on '{run}': {done.stderr.strip()[-300:]}")
+
+
+def base_job(spec: dict, root: Path, seed: int) -> None:
+    run, steps = root / "base" / f"s{seed}", spec["base"]["steps"]
+    state, at = status(run)
+    if not (state == "complete" and at == steps):
+        if (run / "checkpoints" / "latest.pt").exists():
+            train(["--resume", str(run), "--steps", str(steps)], root / "logs" / f"base_s{seed}.log")
+        else:
+            train(["--config", spec["base"]["config"], "--set", f"seed={seed}", "--steps", str(steps),
+                   "--out", str(run), "--overwrite"], root / "logs" / f"base_s{seed}.log")
+    read(run, steps, root / "readouts" / f"base_s{seed}_{steps}.json", spec["readout"])
+
+
+def arm_job(spec: dict, root: Path, arm: str, seed: int) -> None:
+    run, base = root / arm / f"s{seed}", root / "base" / f"s{seed}"
+    sets = [a for k, v in spec["arms"][arm].items() for a in ("--set", f"{k}={v}")]
+    log = root / "logs" / f"{arm}_s{seed}.log"
+    for stage in spec["stages"]:
+        state, at = status(run)
+        if not (state == "complete" and at >= stage):
+            if (run / "checkpoints" / "latest.pt").exists():
+                train(["--resume", str(run), "--steps", str(stage)], log)
+            else:  # never forked, or stopped before its first checkpoint
+                train(["--fork", str(base), "--out", str(run), "--steps", str(stage), "--overwrite", *sets], log)
+        read(run, stage, root / "readouts" / f"{arm}_s{seed}_{stage}.json", spec["readout"])
+
+
+def run_all(spec: dict, root: Path, workers: int) -> int:
+    (root / "logs").mkdir(parents=True, exist_ok=True)
+    (root / "readouts").mkdir(exist_ok=True)
+    seeds = spec["base"]["seeds"]
+    with ThreadPoolExecutor(workers) as pool:
+        for f in [pool.submit(base_job, spec, root, s) for s in seeds]:
+            f.result()
+        # the control's chains first: if the session ends midway, every arm has its reference
+        jobs = [pool.submit(arm_job, spec, root, arm, s) for arm in spec["arms"] for s in seeds]
+        failed = [f.exception() for f in jobs if f.exception() is not None]
+    for exc in failed:
+        print(f"fork_study: {exc}", file=sys.stderr)
+    return 1 if failed else 0
+
+
+# -- summary ------------------------------------------------------------------------------------
+PRIMARY = [("K1", "no_usage", "common_corr"), ("K2", "team_usage", "common_corr")]
+SECONDARY = [("L1", "no_usage", "captures_last"), ("L2", "team_usage", "captures_last"),
+             ("L3", "no_usage", "final"), ("L4", "team_usage", "final")]
+METRIC_NAMES = {"common_corr": "common_corr at the last stage", "captures_last": "joint captures per training "
+                "episode, the last stage's window", "final": "final evaluation return"}
+READ_COLUMNS = ("common_corr", "full_corr", "full_std", "decoder_std", "skip_std", "saturated")
+
+
+def reading(root: Path, name: str) -> dict:
+    path = root / "readouts" / f"{name}.json"
+    if not path.exists():
+        fail(f"no reading '{path}': run `fork_study.py run` to the end first")
+    rows = json.loads(path.read_text())
+    return rows[0] if isinstance(rows, list) else rows
+
+
+def as_run(path: Path) -> Run:
+    return Run(path, {}, "", 0, read_metrics(path / "metrics.csv"), None)
+
+
+def per_seed(spec: dict, root: Path) -> dict:
+    """Per arm and seed, the spec's metrics and the readings at every stage."""
+    last, prev = spec["stages"][-1], spec["stages"][-2] if len(spec["stages"]) > 1 else spec["base"]["steps"]
+    out = {}
+    for arm in spec["arms"]:
+        for seed in spec["base"]["seeds"]:
+            run = root / arm / f"s{seed}"
+            if status(run) != ("complete", last):
+                fail(f"'{run}' is not complete at {last} env steps")
+            r = as_run(run)
+            rows = [x for x in r.rows if x.get("eval/return_mean")]
+            values = {"captures_last": mean_between(r, "train/captures", prev, last),
+                      "final": float(rows[-1]["eval/return_mean"]),
+                      "explore_corr_last": mean_between(r, "explore/corr", prev, last)}
+            stages = {spec["base"]["steps"]: reading(root, f"base_s{seed}_{spec['base']['steps']}")}
+            stages.update({s: reading(root, f"{arm}_s{seed}_{s}") for s in spec["stages"]})
+            values["read"] = {s: {c: stages[s][c] for c in READ_COLUMNS} for s in stages}
+            values["common_corr"] = stages[last]["common_corr"]
+            values["forked_from"] = RunFolder(run).status().get("forked_from", {})
+            out.setdefault(arm, {})[seed] = values
+    return out
+
+
+def summary(spec: dict, spec_path: str, root: Path, out: Path) -> int:
+    data = per_seed(spec, root)
+    seeds = spec["base"]["seeds"]
+    family = {}
+    for name_set in (PRIMARY, SECONDARY):
+        comps = []
+        for name, arm, metric in name_set:
+            a = [data[arm][s][metric] for s in seeds]
+            b = [data[CONTROL][s][metric] for s in seeds]
+            c = compare(a, b)
+            comps.append(c)
+            family[name] = {"arm": arm, "metric": metric, "difference": float(sum(a) / len(a) - sum(b) / len(b)),
+                            "a": a, "b": b, "comparison": c}
+        adjust(comps)
+    out.mkdir(parents=True, exist_ok=True)
+    stages = [spec["base"]["steps"], *spec["stages"]]
+    lines = [f"# {spec_path}: forks at {spec['base']['steps']:,} env steps", "",
+             f"Read by `scripts/fork_study.py summary` (CPU: {cpu_model()}). Mean ± s.e. over seeds "
+             f"{', '.join(map(str, seeds))}; Welch's t and Mann-Whitney U, two-sided, Holm within each family.", "",
+             "| arm | " + " | ".join(f"common_corr at {s:,}" for s in stages) + " | full corr at the end | "
+             "captures / training episode, last window | final evaluation | explore/corr, last window |",
+             "| --- " * (len(stages) + 5) + "|"]
+    for arm in spec["arms"]:
+        d = data[arm]
+        cells = [fmt(*mean_se([d[s]["read"][st]["common_corr"] for s in seeds])) for st in stages]
+        lines.append(f"| {arm} | " + " | ".join(cells) + " | "
+                     + " | ".join(fmt(*mean_se([d[s][m] if m != "full_corr" else d[s]["read"][stages[-1]]["full_corr"]
+                                                for s in seeds]))
+                                  for m in ("full_corr", "captures_last", "final", "explore_corr_last")) + " |")
+    lines += ["", "| | comparison | difference | Welch p | Mann-Whitney p | Holm (Welch) | Holm (MW) |",
+              "| --- | --- | --- | --- | --- | --- | --- |"]
+    for name, f in family.items():
+        c = f["comparison"]
+        lines.append(f"| {name} | {f['arm']} − {CONTROL}, {METRIC_NAMES[f['metric']]} | {f['difference']:+.3g} | "
+                     f"{fmt_p(c.p)} | {fmt_p(c.p_mw)} | {fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
+    lines += ["", "Per seed (common_corr at each stage; captures; final evaluation):", ""]
+    for arm in spec["arms"]:
+        for s in seeds:
+            d = data[arm][s]
+            lines.append(f"- {arm} s{s}: " + ", ".join(f"{d['read'][st]['common_corr']:+.2f}" for st in stages)
+                         + f"; {d['captures_last']:.2f}; {d['final']:.1f}")
+    (out / "comparisons.md").write_text("\n".join(lines) + "\n")
+    dump = {"spec": spec_path, "cpu": cpu_model(), "seeds": seeds,
+            "per_seed": {arm: {str(s): {k: v for k, v in d.items()} for s, d in data[arm].items()} for arm in data},
+            "comparisons": {k: {**{x: y for x, y in f.items() if x != "comparison"}, **f["comparison"].row()}
+                            for k, f in family.items()}}
+    (out / "comparisons.json").write_text(json.dumps(dump, indent=1, default=float) + "\n")
+    shutil.copytree(root / "readouts", out / "readouts", dirs_exist_ok=True)
+    for arm in ["base", *spec["arms"]]:
+        for s in seeds:
+            dst = out / "runs" / arm / f"s{s}"
+            dst.mkdir(parents=True, exist_ok=True)
+            for name in ("config.yaml", "metrics.csv", "run.json"):
+                shutil.copy2(root / arm / f"s{s}" / name, dst / name)
+    print((out / "comparisons.md").read_text())
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("spec")
+    r.add_argument("--out", required=True)
+    r.add_argument("--workers", type=int, default=2)
+    s = sub.add_parser("summary")
+    s.add_argument("spec")
+    s.add_argument("--runs", required=True)
+    s.add_argument("--out", required=True)
+    args = p.parse_args(argv)
+    spec = read_spec(args.spec)
+    if args.command == "run":
+        if args.workers < 1:
+            fail(f"--workers: got {args.workers}, expected 1 or more")
+        return run_all(spec, Path(args.out), args.workers)
+    return summary(spec, args.spec, Path(args.runs), Path(args.out))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

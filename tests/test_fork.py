@@ -1,0 +1,111 @@
+"""``fle train --fork``: a new run that continues another run's checkpoint with a changed setting
+(the causal tests of docs/exploration.md, "Why the shared push fades")."""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from conftest import TINY
+from fle.cli import main
+from fle.config import build_config
+from fle.training import make_env, make_learner
+
+SMALL = [*TINY, "--set", "checkpoint_every=100", "--set", "eval_every=100", "--set", "log_every=50"]
+
+
+def train(out, steps, *extra):
+    return main(["train", "--env", "turnplate", "--agents", "2", "--algo", "fle", "--steps", str(steps),
+                 "--out", str(out), *SMALL, *extra])
+
+
+def table(out):
+    with open(Path(out) / "metrics.csv") as fh:
+        return [{k: v for k, v in r.items() if k not in ("wall_s", "steps_per_s")} for r in csv.DictReader(fh)]
+
+
+@pytest.fixture(scope="module")
+def parent(tmp_path_factory):
+    """FLE with the latent-usage term to 300 steps, and the same run to 600 uninterrupted."""
+    root = tmp_path_factory.mktemp("fork")
+    assert train(root / "parent", 300, "--set", "mi_coef=1") == 0
+    assert train(root / "whole", 600, "--set", "mi_coef=1") == 0
+    return root
+
+
+def test_a_fork_without_changes_is_the_uninterrupted_run(parent, tmp_path):
+    out = tmp_path / "same"
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(out), "--steps", "600", "--no-progress"]) == 0
+    assert table(out) == table(parent / "whole")  # bitwise on CPU, the parent's rows included
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "complete"
+    assert record["forked_from"]["env_steps"] == 300 and record["forked_from"]["changed"] == {}
+    assert "resumes" not in record
+    assert table(parent / "parent")[-1]["env_steps"] == "300"  # the parent is left as it was
+
+
+@pytest.mark.parametrize("before,key,value,was,dropped,fresh", [
+    (1, "mi_coef", 0.0, 1.0, ["latent_regressor"], []),
+    (0, "mi_coef", 1.0, 0.0, [], ["latent_regressor"]),
+    (1, "mi_reads", "team_mean", "joint", [], ["latent_regressor"]),  # the regressor reads another input
+])
+def test_a_fork_starts_stops_or_rereads_the_usage_term(parent, tmp_path, before, key, value, was, dropped, fresh):
+    src = parent / "parent" if before else tmp_path / "plain"
+    if not before:
+        assert train(src, 300, "--set", "mi_coef=0") == 0
+    out = tmp_path / "fork"
+    assert main(["train", "--fork", str(src), "--out", str(out), "--steps", "600", "--set", f"{key}={value}",
+                 "--no-progress"]) == 0
+    record = json.loads((out / "run.json").read_text())["forked_from"]
+    assert record["changed"] == {key: [was, value]}
+    assert (record["dropped"], record["fresh"]) == (dropped, fresh)
+    state = torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+    regressor = {k: v for k, v in state["learner"]["modules"].items() if k.startswith("latent_regressor.")}
+    assert bool(regressor) == (key == "mi_reads" or bool(value))
+    rows, before_rows = table(out), table(src)
+    # the parent's record, then the fork's own (a column the change adds is empty before the fork)
+    assert [{k: r[k] for k in before_rows[0]} for r in rows[:len(before_rows)]] == before_rows
+    assert rows[-1]["env_steps"] == "600"
+    if before:  # the change acted: the run from the same checkpoint with the term goes elsewhere
+        whole = table(parent / "whole")
+        assert [r["loss/critic"] for r in rows[-2:]] != [r["loss/critic"] for r in whole[-2:]]
+
+
+def test_a_forked_learning_rate_is_the_forks_not_the_checkpoints():
+    settings = {"env": "turnplate", "agents": 2, "algo": "fle", "mi_coef": 1.0, "actor_hidden": [8],
+                "critic_hidden": [8], "commander_hidden": [8], "local_latent_hidden": [4], "latent_dim": 2,
+                "local_latent_dim": 2}
+    env = make_env(build_config(settings), 1, 0)
+    old = make_learner(build_config(settings), env, torch.device("cpu"))
+    new = make_learner(build_config({**settings, "actor_lr": 3e-3, "critic_lr": 7e-3}), env, torch.device("cpu"))
+    new.load_fork_state(old.full_state())
+    assert [g["lr"] for g in new.actor_opt.param_groups] == [3e-3, 3e-3, 3e-3]  # decoder, commander, regressor
+    assert [g["lr"] for g in new.critic_opt.param_groups] == [7e-3]
+    for a, b in zip(old.state_dict().values(), new.state_dict().values()):
+        assert torch.equal(a, b)
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--set", "latent_dim=4"], "latent_dim cannot change in a fork"),
+    (["--set", "seed=3"], "seed cannot change in a fork"),
+    (["--seed", "3"], "only --out, --set"),
+    (["--steps", "300"], "not above the checkpoint's 300 env steps"),
+    (["--set", "mi_coef=-1"], "mi_coef"),
+])
+def test_a_bad_fork_is_one_line_exit_2_and_leaves_no_folder(parent, tmp_path, capsys, args, message):
+    out = tmp_path / "bad"
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(out), "--no-progress", *args]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err, err
+    assert not out.exists()
+
+
+def test_a_fork_needs_its_own_folder_and_a_checkpoint(parent, tmp_path, capsys):
+    assert main(["train", "--fork", str(parent / "parent"), "--steps", "600"]) == 2
+    assert "--fork needs --out" in capsys.readouterr().err
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(parent / "whole"), "--steps", "900"]) == 2
+    assert "already holds a run" in capsys.readouterr().err
+    assert main(["train", "--fork", str(tmp_path), "--out", str(tmp_path / "x"), "--steps", "900"]) == 2
+    assert "config.yaml" in capsys.readouterr().err

@@ -169,7 +169,7 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path) -> int:
     family = {}
     for name_set in (PRIMARY, SECONDARY):
         comps = []
-        for name, arm, metric in name_set:
+        for name, arm, metric in (m for m in name_set if m[1] in data):  # the spec's arms
             a = [data[arm][s][metric] for s in seeds]
             b = [data[CONTROL][s][metric] for s in seeds]
             c = compare(a, b)

@@ -109,3 +109,35 @@ def test_a_fork_needs_its_own_folder_and_a_checkpoint(parent, tmp_path, capsys):
     assert "already holds a run" in capsys.readouterr().err
     assert main(["train", "--fork", str(tmp_path), "--out", str(tmp_path / "x"), "--steps", "900"]) == 2
     assert "config.yaml" in capsys.readouterr().err
+
+
+def test_fork_study_runs_resumably_and_compares_what_it_read(tmp_path):
+    # scripts/fork_study.py (configs/coordinated_fork.yaml): bases, forks, readings, comparisons
+    import yaml
+    from test_report import script
+
+    base = tmp_path / "cfg"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100",
+                 "--out", str(base), *TINY, "--set", "latent_skip=0.5", "--set", "latent_corr=0.85"]) == 0
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(yaml.safe_dump({"base": {"config": str(base / "config.yaml"), "seeds": [0, 1], "steps": 100},
+                                    "stages": [200], "readout": {"episodes": 1, "seed": 0},
+                                    "arms": {"as_trained": {}, "no_usage": {"mi_coef": 0.0}}}))
+    study = script("fork_study")
+    runs, out = tmp_path / "runs", tmp_path / "res"
+    assert study.main(["run", str(spec), "--out", str(runs), "--workers", "2"]) == 0
+    readings = sorted(p.name for p in (runs / "readouts").iterdir())
+    assert readings == [f"{a}_s{s}_{n}.json" for a, n in (("as_trained", 200), ("base", 100), ("no_usage", 200))
+                        for s in (0, 1)]
+    stamps = {p: p.stat().st_mtime_ns for p in (runs / "readouts").iterdir()}
+    assert study.main(["run", str(spec), "--out", str(runs)]) == 0  # all done: nothing is redone
+    assert {p: p.stat().st_mtime_ns for p in (runs / "readouts").iterdir()} == stamps
+    base_rows = table(runs / "base" / "s0")
+    assert [{k: r[k] for k in base_rows[0]} for r in table(runs / "no_usage" / "s0")[:len(base_rows)]] == base_rows
+    assert study.main(["summary", str(spec), "--runs", str(runs), "--out", str(out)]) == 0
+    k1 = json.loads((out / "comparisons.json").read_text())["comparisons"]["K1"]
+
+    def corr(arm, s):
+        return json.loads((runs / "readouts" / f"{arm}_s{s}_200.json").read_text())[0]["common_corr"]
+    assert k1["a"] == [corr("no_usage", s) for s in (0, 1)] and k1["b"] == [corr("as_trained", s) for s in (0, 1)]
+    assert set(json.loads((out / "comparisons.json").read_text())["comparisons"]) == {"K1", "L1", "L3"}

@@ -195,7 +195,7 @@ def cmd_train(args) -> int:
     print(f"run folder: {run.path}", flush=True)
     try:
         train(cfg, run, resume=bool(args.resume), fork=fork)
-    except RunError:
+    except (RunError, ConfigError):
         if fork is not None and "forked_from" not in run.status():
             shutil.rmtree(run.path)  # the checkpoint did not load: no half-made fork stays behind
         raise
@@ -211,9 +211,10 @@ def prepare_fork(args):
     latest checkpoint (metrics.csv, TensorBoard events, best.pt) and its config with the --set
     changes, each a ``FORKABLE`` setting; the training loads RUN_DIR's latest.pt (``restore``).
     Returns the new run, the parent and the new config."""
+    from fle.algos import unread
     from fle.config import FORKABLE
-    from fle.runs import RunError, RunFolder
-    from fle.training import make_config
+    from fle.runs import RunError, RunFolder, load_checkpoint
+    from fle.training import check_memory, make_config, make_env, resolve_device
 
     if args.resume or args.config or any(getattr(args, k) is not None for k in
                                          ("env", "agents", "algo", "preset", "recipe", "seed", "device")):
@@ -230,32 +231,45 @@ def prepare_fork(args):
                           f"forkable: {', '.join(sorted(FORKABLE - {'steps'}))}")
     if not parent.latest.exists():
         raise RunError(f"'{parent.path}' has no checkpoint to fork from")
-    at = int(parent.status().get("env_steps", 0))
+    unread_here = sorted(k for k in sets if k in unread(saved.get("algo", "")))
+    if unread_here:
+        raise ConfigError(f"--fork: {saved.get('algo')} does not read {', '.join(unread_here)}: the change "
+                          f"would do nothing")
     extra = {"steps": args.steps} if args.steps is not None else {}
     cfg = make_config(saved, sets, extra, {"out": args.out}, {"progress": False} if args.no_progress else {})
-    if cfg.steps <= at:
-        raise ConfigError(f"steps: {cfg.steps} is not above the checkpoint's {at} env steps: pass --steps above {at}")
     out = Path(args.out)
-    if out.resolve() == parent.path.resolve():
-        raise ConfigError("--out: a fork needs a folder of its own, not RUN_DIR (use --resume to continue it)")
+    if parent.path.resolve().is_relative_to(out.resolve()):
+        raise ConfigError("--out: a fork needs a folder of its own, not RUN_DIR or a folder holding it "
+                          "(use --resume to continue RUN_DIR)")
     run = RunFolder(out)
     if run.exists() and not args.overwrite:
         raise RunError(f"'{out}' already holds a run: pass --overwrite to replace it")
+    if out.is_dir() and any(out.iterdir()) and not args.overwrite:
+        raise RunError(f"--out: '{out}' is a folder with files in it, not a run: choose another or pass --overwrite")
+    if out.exists() and not out.is_dir():
+        raise RunError(f"--out: '{out}' is a file, not a folder")
+    at = int(load_checkpoint(parent.latest)["counters"]["env_steps"])  # run.json may lag behind it
+    if cfg.steps <= at:
+        raise ConfigError(f"steps: {cfg.steps} is not above the checkpoint's {at} env steps: pass --steps above {at}")
+    probe = make_env(cfg, 1, cfg.seed)
+    try:
+        check_replay_memory(cfg, probe)
+        check_memory(cfg, probe, resolve_device(cfg.device))
+    finally:
+        probe.close()
     check_writable(out)
     if args.overwrite and out.exists():
         shutil.rmtree(out)
-    out.mkdir(parents=True)
+    out.mkdir(parents=True, exist_ok=True)
     # the parent's record up to the checkpoint: the curves read on across the fork (rows after
-    # the checkpoint, and TensorBoard events after it, are dropped as a resume drops them)
+    # the checkpoint, and TensorBoard events after it, are dropped as a resume drops them); its
+    # best.pt stays behind, since the fork's best is its own from the fork on
     for name in ("metrics.csv", "tb"):
         src = parent.path / name
         if src.is_dir():
             shutil.copytree(src, out / name)
         elif src.exists():
             shutil.copy2(src, out / name)
-    run.checkpoints.mkdir()
-    if parent.best.exists():
-        shutil.copy2(parent.best, run.best)
     write_config(run, cfg)
     return run, parent, cfg
 

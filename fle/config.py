@@ -205,7 +205,8 @@ NOISE_FIELDS = frozenset({"ou_theta", "ou_sigma", "ou_corr", "ou_sigma_end", "ou
 # Settings a fork may change (``fle train --fork``): what the updates and the exploration do from the
 # checkpoint on, the evaluation and the logging. Everything else fixes the networks' shapes, the
 # env, the replay buffer or the noise's state, which a checkpoint holds as they were, or (seed,
-# the initialisation) has already acted by the checkpoint. ``mi_coef`` may start or stop the
+# the initialisation) has already acted by the checkpoint; ``eval_latent`` would change what the
+# ``eval/`` columns mean in the middle of the file. ``mi_coef`` may start or stop the
 # latent-usage term, and ``mi_reads`` change what it reads: its regressor is dropped, or starts
 # fresh (``MADDPG.load_fork_state``).
 FORKABLE = frozenset({
@@ -213,7 +214,8 @@ FORKABLE = frozenset({
     "batch_size", "learning_starts", "update_every", "updates_per_round", "preact_l2", "mi_coef", "mi_reads",
     "others_actions", "actor_q", "target_action", "agent_updates", "agent_batch",
     "latent_corr", "latent_hold", "ou_theta", "ou_sigma", "ou_sigma_end", "ou_anneal_steps",
-    "eval_every", "eval_episodes", "eval_latent", "eval_modes", "mode_samples", "log_every", "checkpoint_every",
+    "eval_every", "eval_episodes", "eval_modes", "mode_samples", "log_every", "checkpoint_every",
+    "checkpoint_replay", "replay_max_mb", "torch_threads",
 })
 
 # A setting of files written before recipes: true gave fle's extensions to the fields no layer

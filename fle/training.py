@@ -614,15 +614,19 @@ def restore(run: RunFolder, cfg: Config, loop, log=print, source: RunFolder | No
         for k, v in state["counters"].items():
             setattr(loop.c, k, v)
         loop.load_state_dict(state["loop"])
-        if loop.learner.noise is not None:
+        if loop.learner.noise is not None and not (source and "noise" not in state):
+            # a fork that starts a latent process (latent_corr, latent_hold) the parent did not
+            # have starts it fresh, as at an episode's start
             loop.learner.noise.load_state_dict(state["noise"])
+        if source:  # the fork's best.pt is its own best from the fork on
+            loop.c.best_eval = -math.inf
         loop.rng.bit_generator.state = state["rng"]["numpy"]
         torch.set_rng_state(state["rng"]["torch"])
         random.setstate(_as_python_rng_state(state["rng"]["python"]))
         if state["rng"]["cuda"] and torch.cuda.is_available():
             torch.cuda.set_rng_state_all(state["rng"]["cuda"])
     except (KeyError, RuntimeError, ValueError, TypeError) as exc:
-        raise RunError(f"checkpoint '{run.latest}' does not fit this run ({type(exc).__name__}: {exc})") from None
+        raise RunError(f"checkpoint '{ckpt}' does not fit this run ({type(exc).__name__}: {exc})") from None
     truncate_metrics(run.metrics, loop.c.env_steps)  # rows after the checkpoint will be redone
     replay = "restored" if "buffer" in state else "restarted empty"
     if replay == "restarted empty":

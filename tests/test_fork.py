@@ -44,6 +44,8 @@ def test_a_fork_without_changes_is_the_uninterrupted_run(parent, tmp_path):
     assert record["forked_from"]["env_steps"] == 300 and record["forked_from"]["changed"] == {}
     assert "resumes" not in record
     assert table(parent / "parent")[-1]["env_steps"] == "300"  # the parent is left as it was
+    best = torch.load(out / "checkpoints" / "best.pt", weights_only=True)  # the fork's own best
+    assert best["counters"]["env_steps"] > 300
 
 
 @pytest.mark.parametrize("before,key,value,was,dropped,fresh", [
@@ -100,6 +102,31 @@ def test_a_bad_fork_is_one_line_exit_2_and_leaves_no_folder(parent, tmp_path, ca
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err, err
     assert not out.exists()
+
+
+def test_a_fork_may_start_a_latent_process_the_parent_did_not_have(parent, tmp_path):
+    # the parent draws z_g's eps afresh at every step (no process state in its checkpoint)
+    out = tmp_path / "held"
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(out), "--steps", "400",
+                 "--set", "latent_hold=0", "--no-progress"]) == 0
+    record = json.loads((out / "run.json").read_text())["forked_from"]
+    assert record["changed"] == {"latent_hold": [1, 0]}
+    assert "noise" in torch.load(out / "checkpoints" / "latest.pt", weights_only=True)
+
+
+def test_a_fork_refuses_what_would_do_nothing_or_harm(parent, tmp_path, capsys):
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(tmp_path / "x"), "--steps", "600",
+                 "--set", "ou_sigma=0.5"]) == 2  # FLE explores through z_g: it reads no OU noise
+    assert "does not read ou_sigma" in capsys.readouterr().err
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(parent), "--steps", "600",
+                 "--overwrite"]) == 2  # would delete the parent with its folder
+    assert "a folder holding it" in capsys.readouterr().err
+    assert (parent / "parent" / "checkpoints" / "latest.pt").exists()
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep")
+    assert main(["train", "--fork", str(parent / "parent"), "--out", str(mine), "--steps", "600"]) == 2
+    assert "files in it" in capsys.readouterr().err and (mine / "notes.txt").read_text() == "keep"
 
 
 def test_a_fork_needs_its_own_folder_and_a_checkpoint(parent, tmp_path, capsys):

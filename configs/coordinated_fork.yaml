@@ -22,7 +22,7 @@
 #   team_usage   mi_reads team_mean           (the term kept, its regressor, fresh, reads the team's mean action)
 #
 #   python scripts/fork_study.py run configs/coordinated_fork.yaml --out runs/coordinated_fork --workers 2
-#   python scripts/fork_study.py summary configs/coordinated_fork.yaml --runs runs/coordinated_fork --out results/coordinated/fork_n10
+#   python scripts/fork_study.py summary configs/coordinated_fork.yaml --runs runs/coordinated_fork --out results/coordinated/fork_n10 --commit <the frozen commit>
 #
 # Metrics, fixed in advance. At 200,000 steps, from scripts/latent_decorrelation.py on the final
 # checkpoint (8 episodes, seed 0): `common_corr`, the correlation of the two paths' team-mean

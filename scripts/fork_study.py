@@ -4,7 +4,7 @@ train each arm in stages, and read each checkpoint with ``scripts/latent_decorre
 ``summary`` reads the runs and the readings out as the spec fixed them.
 
     python scripts/fork_study.py run SPEC --out RUNS [--workers 2]
-    python scripts/fork_study.py summary SPEC --runs RUNS --out RESULTS
+    python scripts/fork_study.py summary SPEC --runs RUNS --out RESULTS --commit COMMIT
 
 ``run`` is resumable: a base or stage that is complete is kept, a stopped one resumed, a fork
 stopped before its first checkpoint forked again; a reading that exists is kept. Each base and
@@ -24,11 +24,14 @@ from pathlib import Path
 
 import yaml
 
-from fle.analysis.runs import Run, mean_between
-from fle.analysis.stats import adjust, compare, mean_se
-from fle.analysis.tables import fmt, fmt_p
-from fle.runs import RunFolder, read_metrics
-from fle.system import cpu_model
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from collect_sweep import provenance  # noqa: E402  (the sweeps' record of commit, machine, releases)
+
+from fle.analysis.runs import Run, mean_between  # noqa: E402
+from fle.analysis.stats import adjust, compare, mean_se  # noqa: E402
+from fle.analysis.tables import fmt, fmt_p  # noqa: E402
+from fle.runs import RunFolder, read_metrics  # noqa: E402
+from fle.system import cpu_model  # noqa: E402
 
 FLE = [sys.executable, "-m", "fle"]
 CONTROL = "as_trained"  # the spec's arm with no change, every comparison's reference
@@ -163,7 +166,7 @@ def per_seed(spec: dict, root: Path) -> dict:
     return out
 
 
-def summary(spec: dict, spec_path: str, root: Path, out: Path) -> int:
+def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str) -> int:
     data = per_seed(spec, root)
     seeds = spec["base"]["seeds"]
     family = {}
@@ -217,6 +220,11 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path) -> int:
             dst.mkdir(parents=True, exist_ok=True)
             for name in ("config.yaml", "metrics.csv", "run.json"):
                 shutil.copy2(root / arm / f"s{s}" / name, dst / name)
+    runs = [str(root / arm / f"s{s}") for arm in ["base", *spec["arms"]] for s in seeds]
+    # each run's own training time (its last row's wall_s): the study ran two at a time
+    wall = sum(float(read_metrics(Path(r) / "metrics.csv")[-1]["wall_s"]) for r in runs)
+    record = provenance({"started": None, "wall_s": None}, commit, runs)
+    (out / "provenance.json").write_text(json.dumps({**record, "runs_wall_s": round(wall, 1)}, indent=1) + "\n")
     print((out / "comparisons.md").read_text())
     return 0
 
@@ -232,13 +240,14 @@ def main(argv=None) -> int:
     s.add_argument("spec")
     s.add_argument("--runs", required=True)
     s.add_argument("--out", required=True)
+    s.add_argument("--commit", required=True, help="the commit of the package the runs were made with")
     args = p.parse_args(argv)
     spec = read_spec(args.spec)
     if args.command == "run":
         if args.workers < 1:
             fail(f"--workers: got {args.workers}, expected 1 or more")
         return run_all(spec, Path(args.out), args.workers)
-    return summary(spec, args.spec, Path(args.runs), Path(args.out))
+    return summary(spec, args.spec, Path(args.runs), Path(args.out), args.commit)
 
 
 if __name__ == "__main__":

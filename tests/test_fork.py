@@ -161,10 +161,11 @@ def test_fork_study_runs_resumably_and_compares_what_it_read(tmp_path):
     assert {p: p.stat().st_mtime_ns for p in (runs / "readouts").iterdir()} == stamps
     base_rows = table(runs / "base" / "s0")
     assert [{k: r[k] for k in base_rows[0]} for r in table(runs / "no_usage" / "s0")[:len(base_rows)]] == base_rows
-    assert study.main(["summary", str(spec), "--runs", str(runs), "--out", str(out)]) == 0
+    assert study.main(["summary", str(spec), "--runs", str(runs), "--out", str(out), "--commit", "abc"]) == 0
     k1 = json.loads((out / "comparisons.json").read_text())["comparisons"]["K1"]
 
     def corr(arm, s):
         return json.loads((runs / "readouts" / f"{arm}_s{s}_200.json").read_text())[0]["common_corr"]
     assert k1["a"] == [corr("no_usage", s) for s in (0, 1)] and k1["b"] == [corr("as_trained", s) for s in (0, 1)]
     assert set(json.loads((out / "comparisons.json").read_text())["comparisons"]) == {"K1", "L1", "L3"}
+    assert json.loads((out / "provenance.json").read_text())["commit"] == "abc"

@@ -11,7 +11,7 @@ import shutil
 import sys
 from pathlib import Path
 
-from fle.config import PRESETS, RECIPES, Config, build_config, check_file_layer, load_yaml, to_dict
+from fle.config import FORKABLE, PRESETS, RECIPES, Config, build_config, check_file_layer, load_yaml, to_dict
 from fle.evalmodes import EVAL_MODES, LATENT_MODES
 from fle.fields import ArgParser, ConfigError, bounded, did_you_mean, parse_sets
 
@@ -150,7 +150,7 @@ def warn_releases(path: str, recorded: dict[str, str], cfg: Config) -> None:
 
 def cmd_train(args) -> int:
     from fle.runs import RunError, RunFolder
-    from fle.training import check_memory, make_config, make_env, resolve_device, train
+    from fle.training import make_config, train
 
     fork = None
     if args.fork:
@@ -180,17 +180,7 @@ def cmd_train(args) -> int:
         run = RunFolder(out)
         if run.exists() and not args.overwrite:
             raise RunError(f"'{out}' already holds a run: pass --resume {out} to continue it or --overwrite to replace it")
-        device = resolve_device(cfg.device)
-        probe = make_env(cfg, 1, cfg.seed)  # settings the env rejects fail here, before any folder exists
-        try:
-            check_replay_memory(cfg, probe)
-            check_memory(cfg, probe, device)
-        finally:
-            probe.close()
-        check_writable(out)
-        if args.overwrite and out.exists():
-            shutil.rmtree(out)
-        out.mkdir(parents=True, exist_ok=True)
+        make_run_folder(cfg, out, args.overwrite)
         write_config(run, cfg)
     print(f"run folder: {run.path}", flush=True)
     try:
@@ -206,15 +196,32 @@ def cmd_train(args) -> int:
     return 0
 
 
+def make_run_folder(cfg: Config, out: Path, overwrite: bool) -> None:
+    """The checks a new run passes before its folder exists (settings the env rejects, a replay
+    buffer or critics too big for memory, an unwritable place), then the folder, emptied first
+    with ``overwrite``."""
+    from fle.training import check_memory, make_env, resolve_device
+
+    probe = make_env(cfg, 1, cfg.seed)  # settings the env rejects fail here, before any folder exists
+    try:
+        check_replay_memory(cfg, probe)
+        check_memory(cfg, probe, resolve_device(cfg.device))
+    finally:
+        probe.close()
+    check_writable(out)
+    if overwrite and out.exists():
+        shutil.rmtree(out)
+    out.mkdir(parents=True, exist_ok=True)
+
+
 def prepare_fork(args):
     """``fle train --fork RUN_DIR --out NEW``: NEW starts as a copy of RUN_DIR's record up to its
     latest checkpoint (metrics.csv, TensorBoard events, best.pt) and its config with the --set
     changes, each a ``FORKABLE`` setting; the training loads RUN_DIR's latest.pt (``restore``).
     Returns the new run, the parent and the new config."""
     from fle.algos import unread
-    from fle.config import FORKABLE
     from fle.runs import RunError, RunFolder, load_checkpoint
-    from fle.training import check_memory, make_config, make_env, resolve_device
+    from fle.training import make_config
 
     if args.resume or args.config or any(getattr(args, k) is not None for k in
                                          ("env", "agents", "algo", "preset", "recipe", "seed", "device")):
@@ -251,16 +258,7 @@ def prepare_fork(args):
     at = int(load_checkpoint(parent.latest)["counters"]["env_steps"])  # run.json may lag behind it
     if cfg.steps <= at:
         raise ConfigError(f"steps: {cfg.steps} is not above the checkpoint's {at} env steps: pass --steps above {at}")
-    probe = make_env(cfg, 1, cfg.seed)
-    try:
-        check_replay_memory(cfg, probe)
-        check_memory(cfg, probe, resolve_device(cfg.device))
-    finally:
-        probe.close()
-    check_writable(out)
-    if args.overwrite and out.exists():
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_run_folder(cfg, out, args.overwrite)
     # the parent's record up to the checkpoint: the curves read on across the fork (rows after
     # the checkpoint, and TensorBoard events after it, are dropped as a resume drops them); its
     # best.pt stays behind, since the fork's best is its own from the fork on
@@ -403,7 +401,6 @@ def cmd_list(args) -> int:
     for name, layer in RECIPES.items():
         values = ", ".join(f"{k}={v}" for k, v in layer.items()) or "(none: the fields' own defaults)"
         print(f"  {name:12s} {values}")
-    from fle.config import FORKABLE
     print("forkable settings (fle train --fork RUN_DIR --out NEW --set KEY=VALUE):")
     print("  " + ", ".join(sorted(FORKABLE)))
     if args.env:

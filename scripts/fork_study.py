@@ -28,7 +28,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from collect_sweep import provenance  # noqa: E402  (the sweeps' record of commit, machine, releases)
 
 from fle.analysis.runs import Run, mean_between  # noqa: E402
-from fle.analysis.stats import adjust, compare, mean_se  # noqa: E402
+from fle.analysis.stats import adjust, compare, mean_se, welch_above  # noqa: E402
 from fle.analysis.tables import fmt, fmt_p  # noqa: E402
 from fle.runs import RunFolder, read_metrics  # noqa: E402
 from fle.system import cpu_model  # noqa: E402
@@ -123,9 +123,11 @@ def run_all(spec: dict, root: Path, workers: int) -> int:
 
 
 # -- summary ------------------------------------------------------------------------------------
-PRIMARY = [("K1", "no_usage", "common_corr"), ("K2", "team_usage", "common_corr")]
-SECONDARY = [("L1", "no_usage", "captures_last"), ("L2", "team_usage", "captures_last"),
-             ("L3", "no_usage", "final"), ("L4", "team_usage", "final")]
+# The comparisons of the specs written before `families` existed (configs/coordinated_fork*.yaml at
+# 200,000 steps): each arm against the control. A spec's own `families` replaces them.
+FAMILIES = {"primary": {"K1": ["no_usage", CONTROL, "common_corr"], "K2": ["team_usage", CONTROL, "common_corr"]},
+            "secondary": {"L1": ["no_usage", CONTROL, "captures_last"], "L2": ["team_usage", CONTROL, "captures_last"],
+                          "L3": ["no_usage", CONTROL, "final"], "L4": ["team_usage", CONTROL, "final"]}}
 METRIC_NAMES = {"common_corr": "common_corr at the last stage", "captures_last": "joint captures per training "
                 "episode, the last stage's window", "final": "final evaluation return"}
 READ_COLUMNS = ("common_corr", "full_corr", "full_std", "decoder_std", "skip_std", "saturated")
@@ -143,75 +145,152 @@ def as_run(path: Path) -> Run:
     return Run(path, {}, "", 0, read_metrics(path / "metrics.csv"), None)
 
 
+def window(spec: dict) -> tuple[int, int]:
+    """The captures' last window: the spec's ``window`` steps before the last stage, or (older specs)
+    the last stage's own span."""
+    last = spec["stages"][-1]
+    if "window" in spec:
+        return last - int(spec["window"]), last
+    return (spec["stages"][-2] if len(spec["stages"]) > 1 else spec["base"]["steps"]), last
+
+
+def run_values(spec: dict, path: Path) -> dict:
+    """What metrics.csv says of one run: captures in the windows, the first and final evaluations."""
+    last = spec["stages"][-1]
+    if status(path) != ("complete", last):
+        fail(f"'{path}' is not complete at {last} env steps")
+    r = as_run(path)
+    start, end = window(spec)
+    rows = [x for x in r.rows if x.get("eval/return_mean")]
+    values = {"captures_last": mean_between(r, "train/captures", start, end),
+              "first": float(rows[0]["eval/return_mean"]), "final": float(rows[-1]["eval/return_mean"]),
+              "explore_corr_last": mean_between(r, "explore/corr", start, end),
+              "explore_std_last": mean_between(r, "explore/action_std", start, end)}
+    if rows[-1].get("eval/captures"):  # Waterworld's joint captures, which the learning rule reads
+        values["final_captures"] = float(rows[-1]["eval/captures"])
+    if rows[-1].get("eval_mean/return_mean"):  # FLE's evaluation at z_g = mu, descriptive
+        values["final_mean"] = float(rows[-1]["eval_mean/return_mean"])
+    if "first_window" in spec:
+        values["captures_first"] = mean_between(r, "train/captures", 0, int(spec["first_window"]))
+    return values
+
+
 def per_seed(spec: dict, root: Path) -> dict:
-    """Per arm and seed, the spec's metrics and the readings at every stage."""
-    last, prev = spec["stages"][-1], spec["stages"][-2] if len(spec["stages"]) > 1 else spec["base"]["steps"]
+    """Per arm and seed, the spec's metrics and the readings at every stage; per reference (committed
+    runs, not run by the study) and seed, what their metrics.csv say."""
+    last = spec["stages"][-1]
     out = {}
     for arm in spec["arms"]:
         for seed in spec["base"]["seeds"]:
             run = root / arm / f"s{seed}"
-            if status(run) != ("complete", last):
-                fail(f"'{run}' is not complete at {last} env steps")
-            r = as_run(run)
-            rows = [x for x in r.rows if x.get("eval/return_mean")]
-            values = {"captures_last": mean_between(r, "train/captures", prev, last),
-                      "final": float(rows[-1]["eval/return_mean"]),
-                      "explore_corr_last": mean_between(r, "explore/corr", prev, last)}
+            values = run_values(spec, run)
             stages = {spec["base"]["steps"]: reading(root, f"base_s{seed}_{spec['base']['steps']}")}
             stages.update({s: reading(root, f"{arm}_s{seed}_{s}") for s in spec["stages"]})
             values["read"] = {s: {c: stages[s][c] for c in READ_COLUMNS} for s in stages}
             values["common_corr"] = stages[last]["common_corr"]
             values["forked_from"] = RunFolder(run).status().get("forked_from", {})
             out.setdefault(arm, {})[seed] = values
+    for name, template in spec.get("references", {}).items():
+        for seed in spec["base"]["seeds"]:
+            path = Path(template.format(seed=seed))
+            if not (path / "metrics.csv").exists():
+                fail(f"reference '{name}': no metrics.csv in '{path}'")
+            out.setdefault(name, {})[seed] = run_values(spec, path)
     return out
+
+
+def learns(spec: dict, data: dict) -> dict | None:
+    """The spec's learning rule on one arm: its final evaluation above its first (Welch, one-sided,
+    over seeds), and the seeds whose final evaluation makes at least ``min_captures`` joint captures."""
+    rule = spec.get("learns")
+    if not rule:
+        return None
+    d = data[rule["arm"]]
+    seeds = spec["base"]["seeds"]
+    if any("final_captures" not in d[s] for s in seeds):
+        fail(f"learns: arm '{rule['arm']}' logs no eval/captures (the rule counts joint captures: a Waterworld run)")
+    final, first = [d[s]["final"] for s in seeds], [d[s]["first"] for s in seeds]
+    p = welch_above(final, first)
+    catching = [s for s in seeds if d[s]["final_captures"] >= rule["min_captures"]]
+    verdict = p < rule["p"] and len(catching) >= rule["seeds"]
+    return {"arm": rule["arm"], "p_final_above_first": p, "seeds_catching": catching, "learns": verdict, **rule}
 
 
 def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str) -> int:
     data = per_seed(spec, root)
     seeds = spec["base"]["seeds"]
     family = {}
-    for name_set in (PRIMARY, SECONDARY):
+    for members in spec.get("families", FAMILIES).values():
         comps = []
-        for name, arm, metric in (m for m in name_set if m[1] in data):  # the spec's arms
+        for name, (arm, ref, metric) in members.items():
+            if arm not in data or ref not in data:  # an arm the spec does not run (the older specs)
+                continue
             a = [data[arm][s][metric] for s in seeds]
-            b = [data[CONTROL][s][metric] for s in seeds]
+            b = [data[ref][s][metric] for s in seeds]
             c = compare(a, b)
             comps.append(c)
-            family[name] = {"arm": arm, "metric": metric, "difference": float(sum(a) / len(a) - sum(b) / len(b)),
-                            "a": a, "b": b, "comparison": c}
+            family[name] = {"arm": arm, "reference": ref, "metric": metric,
+                            "difference": float(sum(a) / len(a) - sum(b) / len(b)), "a": a, "b": b, "comparison": c}
         adjust(comps)
+    rule = learns(spec, data)
     out.mkdir(parents=True, exist_ok=True)
     stages = [spec["base"]["steps"], *spec["stages"]]
+    start, end = window(spec)
+    extra = [m for m in ("captures_first", "final_mean") if any(m in data[a][seeds[0]] for a in spec["arms"])]
+    extra_names = {"captures_first": "captures / training episode, first window", "final_mean": "final evaluation, z_g = mu"}
     lines = [f"# {spec_path}: forks at {spec['base']['steps']:,} env steps", "",
              f"Read by `scripts/fork_study.py summary` (CPU: {cpu_model()}). Mean ± s.e. over seeds "
              f"{', '.join(map(str, seeds))}; Welch's t and Mann-Whitney U, two-sided, Holm within each family.", "",
              "| arm | " + " | ".join(f"common_corr at {s:,}" for s in stages) + " | full corr at the end | "
-             "captures / training episode, last window | final evaluation | explore/corr, last window |",
-             "| --- " * (len(stages) + 5) + "|"]
+             "captures / training episode, last window | final evaluation | explore/corr, last window |"
+             + "".join(f" {extra_names[m]} |" for m in extra),
+             "| --- " * (len(stages) + 5 + len(extra)) + "|"]
     for arm in spec["arms"]:
         d = data[arm]
         cells = [fmt(*mean_se([d[s]["read"][st]["common_corr"] for s in seeds])) for st in stages]
         lines.append(f"| {arm} | " + " | ".join(cells) + " | "
                      + " | ".join(fmt(*mean_se([d[s][m] if m != "full_corr" else d[s]["read"][stages[-1]]["full_corr"]
                                                 for s in seeds]))
-                                  for m in ("full_corr", "captures_last", "final", "explore_corr_last")) + " |")
+                                  for m in ("full_corr", "captures_last", "final", "explore_corr_last", *extra)) + " |")
+    for ref in spec.get("references", {}):
+        d = data[ref]
+        lines.append(f"| {ref} (committed runs) | " + " | ".join("" for _ in stages) + " | | "
+                     + " | ".join(fmt(*mean_se([d[s][m] for s in seeds]))
+                                  for m in ("captures_last", "final", "explore_corr_last")) + " |"
+                     + "".join(f" {fmt(*mean_se([d[s][m] for s in seeds])) if m in d[seeds[0]] else ''} |"
+                               for m in extra))
+    if "window" in spec:
+        lines += ["", f"The last window is {start:,}-{end:,} env steps"
+                  + (f"; the first, 0-{int(spec['first_window']):,}." if "first_window" in spec else ".")]
     lines += ["", "| | comparison | difference | Welch p | Mann-Whitney p | Holm (Welch) | Holm (MW) |",
               "| --- | --- | --- | --- | --- | --- | --- |"]
     for name, f in family.items():
         c = f["comparison"]
-        lines.append(f"| {name} | {f['arm']} − {CONTROL}, {METRIC_NAMES[f['metric']]} | {f['difference']:+.3g} | "
+        lines.append(f"| {name} | {f['arm']} − {f['reference']}, {METRIC_NAMES[f['metric']]} | {f['difference']:+.3g} | "
                      f"{fmt_p(c.p)} | {fmt_p(c.p_mw)} | {fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
+    if rule:
+        lines += ["", f"Learning rule ({rule['arm']}): final evaluation above the first, Welch one-sided over seeds, "
+                  f"p {fmt_p(rule['p_final_above_first'])}; seeds whose final evaluation makes at least "
+                  f"{rule['min_captures']} joint captures per episode: {len(rule['seeds_catching'])} of {len(seeds)} "
+                  f"({', '.join(f's{s}' for s in rule['seeds_catching']) or 'none'}). "
+                  f"By the rule: {'learns' if rule['learns'] else 'does not learn'}."]
     lines += ["", "Per seed (common_corr at each stage; captures; final evaluation):", ""]
     for arm in spec["arms"]:
         for s in seeds:
             d = data[arm][s]
             lines.append(f"- {arm} s{s}: " + ", ".join(f"{d['read'][st]['common_corr']:+.2f}" for st in stages)
                          + f"; {d['captures_last']:.2f}; {d['final']:.1f}")
+    for ref in spec.get("references", {}):
+        for s in seeds:
+            d = data[ref][s]
+            lines.append(f"- {ref} s{s}: {d['captures_last']:.2f}; {d['final']:.1f}")
     (out / "comparisons.md").write_text("\n".join(lines) + "\n")
     dump = {"spec": spec_path, "cpu": cpu_model(), "seeds": seeds,
             "per_seed": {arm: {str(s): {k: v for k, v in d.items()} for s, d in data[arm].items()} for arm in data},
             "comparisons": {k: {**{x: y for x, y in f.items() if x != "comparison"}, **f["comparison"].row()}
                             for k, f in family.items()}}
+    if rule:
+        dump["learns"] = rule
     (out / "comparisons.json").write_text(json.dumps(dump, indent=1, default=float) + "\n")
     shutil.copytree(root / "readouts", out / "readouts", dirs_exist_ok=True)
     for arm in ["base", *spec["arms"]]:

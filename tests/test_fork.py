@@ -169,3 +169,60 @@ def test_fork_study_runs_resumably_and_compares_what_it_read(tmp_path):
     assert k1["a"] == [corr("no_usage", s) for s in (0, 1)] and k1["b"] == [corr("as_trained", s) for s in (0, 1)]
     assert set(json.loads((out / "comparisons.json").read_text())["comparisons"]) == {"K1", "L1", "L3"}
     assert json.loads((out / "provenance.json").read_text())["commit"] == "abc"
+
+
+def test_fork_study_summary_reads_a_specs_families_references_window_and_rule(tmp_path, capsys):
+    # configs/coordinated_fork_500k.yaml: comparisons the spec names, committed runs as a reference,
+    # the captures' window, and the learning rule (final above first, seeds that catch)
+    import yaml
+    from test_report import script
+    from fle.analysis.runs import mean_between
+    from fle.analysis.stats import welch_above
+
+    base = tmp_path / "cfg"
+    assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100",
+                 "--out", str(base), *TINY, "--set", "latent_skip=0.5", "--set", "eval_every=50"]) == 0
+    spec = {"base": {"config": str(base / "config.yaml"), "seeds": [0, 1], "steps": 100},
+            "stages": [200], "readout": {"episodes": 1, "seed": 0},
+            "arms": {"no_usage": {"mi_coef": 0.0}, "as_trained": {}}}
+    study = script("fork_study")
+    runs = tmp_path / "runs"
+    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
+    assert study.main(["run", str(tmp_path / "spec.yaml"), "--out", str(runs), "--workers", "2"]) == 0
+    # a "committed" reference: the control's folders with joint captures in its evaluations
+    for s, caught in ((0, "3"), (1, "1")):
+        dst = tmp_path / "ref" / f"s{s}"
+        dst.mkdir(parents=True)
+        for name in ("config.yaml", "run.json"):
+            (dst / name).write_bytes((runs / "as_trained" / f"s{s}" / name).read_bytes())
+        with open(runs / "as_trained" / f"s{s}" / "metrics.csv") as fh:
+            rows = list(csv.DictReader(fh))
+        with open(dst / "metrics.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, [*rows[0], "eval/captures"])
+            w.writeheader()
+            w.writerows({**r, "eval/captures": caught if r["eval/return_mean"] else ""} for r in rows)
+    spec.update(window=60, first_window=100, references={"ref": str(tmp_path / "ref" / "s{seed}")},
+                families={"primary": {"P1": ["no_usage", "ref", "captures_last"],
+                                      "P2": ["no_usage", "as_trained", "final"]}},
+                learns={"arm": "ref", "min_captures": 2, "seeds": 2, "p": 0.05})
+    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
+    out = tmp_path / "res"
+    assert study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(out),
+                       "--commit", "abc"]) == 0
+    got = json.loads((out / "comparisons.json").read_text())
+    assert set(got["comparisons"]) == {"P1", "P2"}
+    runs_of = {"no_usage": [runs / "no_usage" / f"s{s}" for s in (0, 1)], "ref": [tmp_path / "ref" / f"s{s}" for s in (0, 1)]}
+    for arm, key in (("no_usage", "a"), ("ref", "b")):
+        want = [mean_between(study.as_run(r), "train/captures", 140, 200) for r in runs_of[arm]]
+        assert got["comparisons"]["P1"][key] == pytest.approx(want, nan_ok=True)
+    first = [float(next(r for r in table(p) if r["eval/return_mean"])["eval/return_mean"]) for p in runs_of["ref"]]
+    final = [float([r for r in table(p) if r["eval/return_mean"]][-1]["eval/return_mean"]) for p in runs_of["ref"]]
+    assert got["learns"]["seeds_catching"] == [0] and got["learns"]["learns"] is False
+    assert got["learns"]["p_final_above_first"] == pytest.approx(welch_above(final, first), nan_ok=True)
+    assert "ref (committed runs)" in (out / "comparisons.md").read_text()
+    # the rule counts joint captures: an arm without them is one line, exit 2
+    spec["learns"]["arm"] = "no_usage"
+    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
+    with pytest.raises(SystemExit) as stop:
+        study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(out), "--commit", "abc"])
+    assert stop.value.code == 2 and "logs no eval/captures" in capsys.readouterr().err

@@ -4,7 +4,7 @@ train each arm in stages, and read each checkpoint with ``scripts/latent_decorre
 ``summary`` reads the runs and the readings out as the spec fixed them.
 
     python scripts/fork_study.py run SPEC --out RUNS [--workers 2]
-    python scripts/fork_study.py summary SPEC --runs RUNS --out RESULTS --commit COMMIT
+    python scripts/fork_study.py summary SPEC --runs RUNS --out RESULTS --commit COMMIT [--along STEPS]
 
 ``run`` is resumable: a base or stage that is complete is kept, a stopped one resumed, a fork
 stopped before its first checkpoint forked again; a reading that exists is kept. Each base and
@@ -26,6 +26,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from collect_sweep import provenance  # noqa: E402  (the sweeps' record of commit, machine, releases)
+from coordinated_summary import by_window  # noqa: E402  (the descriptive table along the run)
 
 from fle.analysis.runs import Run, mean_between  # noqa: E402
 from fle.analysis.stats import adjust, compare, mean_se, welch_above  # noqa: E402
@@ -216,7 +217,7 @@ def learns(spec: dict, data: dict) -> dict | None:
     return {"arm": rule["arm"], "p_final_above_first": p, "seeds_catching": catching, "learns": verdict, **rule}
 
 
-def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str) -> int:
+def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str, along: int | None = None) -> int:
     data = per_seed(spec, root)
     seeds = spec["base"]["seeds"]
     family = {}
@@ -274,6 +275,11 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str) -> i
                   f"{rule['min_captures']} joint captures per episode: {len(rule['seeds_catching'])} of {len(seeds)} "
                   f"({', '.join(f's{s}' for s in rule['seeds_catching']) or 'none'}). "
                   f"By the rule: {'learns' if rule['learns'] else 'does not learn'}."]
+    if along:  # descriptive: each arm (and reference) per window of `along` steps, from step 0
+        runs_of = {arm: [as_run(root / arm / f"s{s}") for s in seeds] for arm in spec["arms"]}
+        runs_of.update({ref: [as_run(Path(t.format(seed=s))) for s in seeds]
+                        for ref, t in spec.get("references", {}).items()})
+        lines += ["", *by_window(runs_of, stages[-1], along, "captures")]
     lines += ["", "Per seed (common_corr at each stage; captures; final evaluation):", ""]
     for arm in spec["arms"]:
         for s in seeds:
@@ -320,13 +326,16 @@ def main(argv=None) -> int:
     s.add_argument("--runs", required=True)
     s.add_argument("--out", required=True)
     s.add_argument("--commit", required=True, help="the commit of the package the runs were made with")
+    s.add_argument("--along", type=int, metavar="STEPS", help="a descriptive table along the run, per window of STEPS")
     args = p.parse_args(argv)
     spec = read_spec(args.spec)
     if args.command == "run":
         if args.workers < 1:
             fail(f"--workers: got {args.workers}, expected 1 or more")
         return run_all(spec, Path(args.out), args.workers)
-    return summary(spec, args.spec, Path(args.runs), Path(args.out), args.commit)
+    if args.along is not None and args.along < 1:
+        fail(f"--along: got {args.along}, expected a window of 1 env step or more")
+    return summary(spec, args.spec, Path(args.runs), Path(args.out), args.commit, args.along)
 
 
 if __name__ == "__main__":

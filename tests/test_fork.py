@@ -208,7 +208,7 @@ def test_fork_study_summary_reads_a_specs_families_references_window_and_rule(tm
     (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
     out = tmp_path / "res"
     assert study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(out),
-                       "--commit", "abc"]) == 0
+                       "--commit", "abc", "--along", "100"]) == 0
     got = json.loads((out / "comparisons.json").read_text())
     assert set(got["comparisons"]) == {"P1", "P2"}
     runs_of = {"no_usage": [runs / "no_usage" / f"s{s}" for s in (0, 1)], "ref": [tmp_path / "ref" / f"s{s}" for s in (0, 1)]}
@@ -219,7 +219,8 @@ def test_fork_study_summary_reads_a_specs_families_references_window_and_rule(tm
     final = [float([r for r in table(p) if r["eval/return_mean"]][-1]["eval/return_mean"]) for p in runs_of["ref"]]
     assert got["learns"]["seeds_catching"] == [0] and got["learns"]["learns"] is False
     assert got["learns"]["p_final_above_first"] == pytest.approx(welch_above(final, first), nan_ok=True)
-    assert "ref (committed runs)" in (out / "comparisons.md").read_text()
+    md = (out / "comparisons.md").read_text()
+    assert "ref (committed runs)" in md and "Along the run, per 100 steps" in md and "| ref | 100-200 |" in md
     # the rule counts joint captures: an arm without them is one line, exit 2
     spec["learns"]["arm"] = "no_usage"
     (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -163,6 +164,8 @@ def run_values(spec: dict, path: Path) -> dict:
     r = as_run(path)
     start, end = window(spec)
     rows = [x for x in r.rows if x.get("eval/return_mean")]
+    if not rows or int(float(rows[-1]["env_steps"])) != last:
+        fail(f"'{path}': its last evaluation is not at {last:,} env steps (the final evaluation the spec reads)")
     values = {"captures_last": mean_between(r, "train/captures", start, end),
               "first": float(rows[0]["eval/return_mean"]), "final": float(rows[-1]["eval/return_mean"]),
               "explore_corr_last": mean_between(r, "explore/corr", start, end),
@@ -192,6 +195,8 @@ def per_seed(spec: dict, root: Path) -> dict:
             values["forked_from"] = RunFolder(run).status().get("forked_from", {})
             out.setdefault(arm, {})[seed] = values
     for name, template in spec.get("references", {}).items():
+        if name in spec["arms"] or name == "base":
+            fail(f"reference '{name}' has an arm's name: name the committed runs apart from the study's arms")
         for seed in spec["base"]["seeds"]:
             path = Path(template.format(seed=seed))
             if not (path / "metrics.csv").exists():
@@ -212,6 +217,9 @@ def learns(spec: dict, data: dict) -> dict | None:
         fail(f"learns: arm '{rule['arm']}' logs no eval/captures (the rule counts joint captures: a Waterworld run)")
     final, first = [d[s]["final"] for s in seeds], [d[s]["first"] for s in seeds]
     p = welch_above(final, first)
+    if not math.isfinite(p):
+        fail(f"learns: Welch's t of '{rule['arm']}''s final evaluations over its first is undefined "
+             f"({final} against {first})")
     catching = [s for s in seeds if d[s]["final_captures"] >= rule["min_captures"]]
     verdict = p < rule["p"] and len(catching) >= rule["seeds"]
     return {"arm": rule["arm"], "p_final_above_first": p, "seeds_catching": catching, "learns": verdict, **rule}
@@ -221,13 +229,19 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str, alon
     data = per_seed(spec, root)
     seeds = spec["base"]["seeds"]
     family = {}
+    own = "families" in spec
     for members in spec.get("families", FAMILIES).values():
         comps = []
         for name, (arm, ref, metric) in members.items():
-            if arm not in data or ref not in data:  # an arm the spec does not run (the older specs)
+            if not own and (arm not in data or ref not in data):  # an arm an older spec does not run
                 continue
+            if arm not in data or ref not in data or metric not in METRIC_NAMES:
+                fail(f"families: {name} = [{arm}, {ref}, {metric}]: expected an arm or reference of the spec "
+                     f"({', '.join(data)}) twice and a metric ({', '.join(METRIC_NAMES)})")
             a = [data[arm][s][metric] for s in seeds]
             b = [data[ref][s][metric] for s in seeds]
+            if not all(math.isfinite(v) for v in a + b):  # a window without rows, a column not logged
+                fail(f"{name}: {metric} is not a number in every seed of '{arm}' and '{ref}' ({a} against {b})")
             c = compare(a, b)
             comps.append(c)
             family[name] = {"arm": arm, "reference": ref, "metric": metric,
@@ -238,7 +252,11 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str, alon
     stages = [spec["base"]["steps"], *spec["stages"]]
     start, end = window(spec)
     extra = [m for m in ("captures_first", "final_mean") if any(m in data[a][seeds[0]] for a in spec["arms"])]
-    extra_names = {"captures_first": "captures / training episode, first window", "final_mean": "final evaluation, z_g = mu"}
+    extra += ["explore_std_last"] if "window" in spec else []
+    extra_names = {"captures_first": "captures / training episode, first window", "final_mean": "final evaluation, z_g = mu",
+                   "explore_std_last": "explore/action_std, last window"}
+    names = {**METRIC_NAMES, "captures_last": f"joint captures per training episode, {start:,}-{end:,}"} \
+        if "window" in spec else METRIC_NAMES
     lines = [f"# {spec_path}: forks at {spec['base']['steps']:,} env steps", "",
              f"Read by `scripts/fork_study.py summary` (CPU: {cpu_model()}). Mean ± s.e. over seeds "
              f"{', '.join(map(str, seeds))}; Welch's t and Mann-Whitney U, two-sided, Holm within each family.", "",
@@ -267,7 +285,7 @@ def summary(spec: dict, spec_path: str, root: Path, out: Path, commit: str, alon
               "| --- | --- | --- | --- | --- | --- | --- |"]
     for name, f in family.items():
         c = f["comparison"]
-        lines.append(f"| {name} | {f['arm']} − {f['reference']}, {METRIC_NAMES[f['metric']]} | {f['difference']:+.3g} | "
+        lines.append(f"| {name} | {f['arm']} − {f['reference']}, {names[f['metric']]} | {f['difference']:+.3g} | "
                      f"{fmt_p(c.p)} | {fmt_p(c.p_mw)} | {fmt_p(c.p_holm)} | {fmt_p(c.p_mw_holm)} |")
     if rule:
         lines += ["", f"Learning rule ({rule['arm']}): final evaluation above the first, Welch one-sided over seeds, "

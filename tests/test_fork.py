@@ -149,7 +149,10 @@ def test_fork_study_runs_resumably_and_compares_what_it_read(tmp_path):
     spec = tmp_path / "spec.yaml"
     spec.write_text(yaml.safe_dump({"base": {"config": str(base / "config.yaml"), "seeds": [0, 1], "steps": 100},
                                     "stages": [200], "readout": {"episodes": 1, "seed": 0},
-                                    "arms": {"as_trained": {}, "no_usage": {"mi_coef": 0.0}}}))
+                                    "arms": {"as_trained": {}, "no_usage": {"mi_coef": 0.0}},
+                                    # Turnplate logs no joint captures: the built-in families' L1 cannot be read
+                                    "families": {"primary": {"K1": ["no_usage", "as_trained", "common_corr"]},
+                                                 "secondary": {"L3": ["no_usage", "as_trained", "final"]}}}))
     study = script("fork_study")
     runs, out = tmp_path / "runs", tmp_path / "res"
     assert study.main(["run", str(spec), "--out", str(runs), "--workers", "2"]) == 0
@@ -167,21 +170,20 @@ def test_fork_study_runs_resumably_and_compares_what_it_read(tmp_path):
     def corr(arm, s):
         return json.loads((runs / "readouts" / f"{arm}_s{s}_200.json").read_text())[0]["common_corr"]
     assert k1["a"] == [corr("no_usage", s) for s in (0, 1)] and k1["b"] == [corr("as_trained", s) for s in (0, 1)]
-    assert set(json.loads((out / "comparisons.json").read_text())["comparisons"]) == {"K1", "L1", "L3"}
+    assert set(json.loads((out / "comparisons.json").read_text())["comparisons"]) == {"K1", "L3"}
     assert json.loads((out / "provenance.json").read_text())["commit"] == "abc"
 
 
 def test_fork_study_summary_reads_a_specs_families_references_window_and_rule(tmp_path, capsys):
-    # configs/coordinated_fork_500k.yaml: comparisons the spec names, committed runs as a reference,
-    # the captures' window, and the learning rule (final above first, seeds that catch)
+    # configs/coordinated_fork_500k.yaml: comparisons the spec names, committed runs as references,
+    # the captures' windows, and the learning rule (final above first, seeds that catch)
     import yaml
     from test_report import script
-    from fle.analysis.runs import mean_between
-    from fle.analysis.stats import welch_above
 
     base = tmp_path / "cfg"
     assert main(["train", "--env", "turnplate", "--agents", "3", "--algo", "ps_fle", "--steps", "100",
-                 "--out", str(base), *TINY, "--set", "latent_skip=0.5", "--set", "eval_every=50"]) == 0
+                 "--out", str(base), *TINY, "--set", "latent_skip=0.5", "--set", "eval_every=50",
+                 "--set", "log_every=10"]) == 0
     spec = {"base": {"config": str(base / "config.yaml"), "seeds": [0, 1], "steps": 100},
             "stages": [200], "readout": {"episodes": 1, "seed": 0},
             "arms": {"no_usage": {"mi_coef": 0.0}, "as_trained": {}}}
@@ -189,41 +191,68 @@ def test_fork_study_summary_reads_a_specs_families_references_window_and_rule(tm
     runs = tmp_path / "runs"
     (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
     assert study.main(["run", str(tmp_path / "spec.yaml"), "--out", str(runs), "--workers", "2"]) == 0
-    # a "committed" reference: the control's folders with joint captures in its evaluations
-    for s, caught in ((0, "3"), (1, "1")):
-        dst = tmp_path / "ref" / f"s{s}"
-        dst.mkdir(parents=True)
-        for name in ("config.yaml", "run.json"):
-            (dst / name).write_bytes((runs / "as_trained" / f"s{s}" / name).read_bytes())
-        with open(runs / "as_trained" / f"s{s}" / "metrics.csv") as fh:
-            rows = list(csv.DictReader(fh))
-        with open(dst / "metrics.csv", "w", newline="") as fh:
-            w = csv.DictWriter(fh, [*rows[0], "eval/captures"])
-            w.writeheader()
-            w.writerows({**r, "eval/captures": caught if r["eval/return_mean"] else ""} for r in rows)
-    spec.update(window=60, first_window=100, references={"ref": str(tmp_path / "ref" / "s{seed}")},
-                families={"primary": {"P1": ["no_usage", "ref", "captures_last"],
+
+    def committed(name, captures, evaluation, caught):
+        """The control's folders as "committed" Waterworld runs: captures and evaluations made up per row."""
+        for s in (0, 1):
+            dst = tmp_path / name / f"s{s}"
+            dst.mkdir(parents=True)
+            for f in ("config.yaml", "run.json"):
+                (dst / f).write_bytes((runs / "as_trained" / f"s{s}" / f).read_bytes())
+            with open(runs / "as_trained" / f"s{s}" / "metrics.csv") as fh:
+                rows = list(csv.DictReader(fh))
+            last = max(int(r["env_steps"]) for r in rows if r["eval/return_mean"])
+            for r in rows:
+                n = int(r["env_steps"])
+                r["train/captures"] = str(captures(n, s))
+                if r["eval/return_mean"]:
+                    r["eval/return_mean"] = str(evaluation(n, s))
+                    r["eval/captures"] = str(caught[s] if n == last else 0)
+            with open(dst / "metrics.csv", "w", newline="") as fh:
+                w = csv.DictWriter(fh, [*rows[0], "eval/captures"])
+                w.writeheader()
+                w.writerows(rows)
+        return str(tmp_path / name / "s{seed}")
+
+    up = committed("up", lambda n, s: n / 100 + s, lambda n, s: 10 * n + 7 * s, {0: 3, 1: 2})
+    flat = committed("flat", lambda n, s: 1.0 + s, lambda n, s: 5.0 + s, {0: 0, 1: 0})
+    spec.update(window=60, first_window=100, references={"up": up, "flat": flat},
+                families={"primary": {"P1": ["up", "flat", "captures_last"],
                                       "P2": ["no_usage", "as_trained", "final"]}},
-                learns={"arm": "ref", "min_captures": 2, "seeds": 2, "p": 0.05})
-    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
-    out = tmp_path / "res"
-    assert study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(out),
-                       "--commit", "abc", "--along", "100"]) == 0
-    got = json.loads((out / "comparisons.json").read_text())
+                learns={"arm": "up", "min_captures": 2, "seeds": 2, "p": 0.05})
+
+    def summary(**change):
+        (tmp_path / "spec.yaml").write_text(yaml.safe_dump({**spec, **change}))
+        return study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(tmp_path / "res"),
+                           "--commit", "abc", "--along", "100"])
+
+    assert summary() == 0
+    got = json.loads((tmp_path / "res" / "comparisons.json").read_text())
     assert set(got["comparisons"]) == {"P1", "P2"}
-    runs_of = {"no_usage": [runs / "no_usage" / f"s{s}" for s in (0, 1)], "ref": [tmp_path / "ref" / f"s{s}" for s in (0, 1)]}
-    for arm, key in (("no_usage", "a"), ("ref", "b")):
-        want = [mean_between(study.as_run(r), "train/captures", 140, 200) for r in runs_of[arm]]
-        assert got["comparisons"]["P1"][key] == pytest.approx(want, nan_ok=True)
-    first = [float(next(r for r in table(p) if r["eval/return_mean"])["eval/return_mean"]) for p in runs_of["ref"]]
-    final = [float([r for r in table(p) if r["eval/return_mean"]][-1]["eval/return_mean"]) for p in runs_of["ref"]]
-    assert got["learns"]["seeds_catching"] == [0] and got["learns"]["learns"] is False
-    assert got["learns"]["p_final_above_first"] == pytest.approx(welch_above(final, first), nan_ok=True)
-    md = (out / "comparisons.md").read_text()
-    assert "ref (committed runs)" in md and "Along the run, per 100 steps" in md and "| ref | 100-200 |" in md
-    # the rule counts joint captures: an arm without them is one line, exit 2
-    spec["learns"]["arm"] = "no_usage"
-    (tmp_path / "spec.yaml").write_text(yaml.safe_dump(spec))
-    with pytest.raises(SystemExit) as stop:
-        study.main(["summary", str(tmp_path / "spec.yaml"), "--runs", str(runs), "--out", str(out), "--commit", "abc"])
-    assert stop.value.code == 2 and "logs no eval/captures" in capsys.readouterr().err
+    steps = [int(r["env_steps"]) for r in table(runs / "as_trained" / "s0")]
+    last, first = [n for n in steps if 140 <= n <= 200], [n for n in steps if n <= 100]
+    assert last and any(100 < n < 140 for n in steps)  # the window 140-200 is not the stage's 100-200
+    assert got["comparisons"]["P1"]["a"] == pytest.approx([sum(n / 100 + s for n in last) / len(last) for s in (0, 1)])
+    assert got["comparisons"]["P1"]["b"] == [1.0, 2.0]
+    assert [got["per_seed"]["up"][s]["captures_first"] for s in "01"] == pytest.approx(
+        [sum(n / 100 + s for n in first) / len(first) for s in (0, 1)])
+    # learns: final evaluation 2,000 + 7 s against the first 500 + 7 s; 3 and exactly 2 joint captures
+    rule = got["learns"]
+    from scipy import stats
+    want = stats.ttest_ind([2000.0, 2007.0], [500.0, 507.0], equal_var=False, alternative="greater").pvalue
+    assert rule["seeds_catching"] == [0, 1] and rule["learns"] is True and rule["p_final_above_first"] == pytest.approx(want)
+    md = (tmp_path / "res" / "comparisons.md").read_text()
+    assert "up (committed runs)" in md and "Along the run, per 100 steps" in md and "| up | 100-200 |" in md
+    assert "joint captures per training episode, 140-200" in md and "By the rule: learns." in md
+    assert summary(learns={**spec["learns"], "min_captures": 3}) == 0
+    rule = json.loads((tmp_path / "res" / "comparisons.json").read_text())["learns"]
+    assert rule["seeds_catching"] == [0] and rule["learns"] is False
+    # what cannot be read is one line, exit 2: joint captures an arm does not log, a misspelt arm,
+    # a reference with an arm's name, a window without rows
+    for change, message in (({"learns": {**spec["learns"], "arm": "no_usage"}}, "logs no eval/captures"),
+                            ({"families": {"f": {"P1": ["up", "flatt", "captures_last"]}}}, "families: P1"),
+                            ({"references": {"as_trained": up}}, "has an arm's name"),
+                            ({"families": {"f": {"P1": ["no_usage", "up", "captures_last"]}}}, "not a number")):
+        with pytest.raises(SystemExit) as stop:
+            summary(**change)
+        assert stop.value.code == 2 and message in capsys.readouterr().err

@@ -1,0 +1,13 @@
+recipe: text
+steps: '200000'
+eval_every: 10000
+eval_episodes: 10
+log_every: 2000
+checkpoint_every: 50000
+replay_max_mb: 1024
+env: waterworld
+agents: 2
+mi_coef: 1.0
+latent_skip: 0.5
+latent_corr: 0.85
+out_init: 0.003

@@ -1,0 +1,82 @@
+env: waterworld
+agents: 2
+algo: fle
+preset: cpu
+recipe: text
+env_preset: paper
+steps: 200000
+seed: 2
+out: coordinated_long/env=waterworld,agents=2,mi_coef=1.0/fle/s2
+device: auto
+env_settings: {}
+torch_threads: 1
+actor_hidden:
+- 64
+- 64
+critic_hidden:
+- 128
+- 128
+commander_hidden:
+- 128
+- 128
+latent_dim: 15
+local_latent_dim: 15
+local_latent_hidden:
+- 64
+activation: relu
+init: normal
+init_gain: 1.0
+actor_lr: 0.0001
+critic_lr: 0.001
+commander_lr: null
+gamma: 0.95
+tau: 0.01
+beta: 0.01
+grad_clip: 0.5
+grad_clip_scope: global
+batch_size: 256
+buffer_size: 200000
+learning_starts: 1000
+update_every: 8
+updates_per_round: 4
+n_envs: 8
+env_workers: 0
+reward_norm: true
+reward_norm_mode: running_std
+others_actions: batch
+actor_q: own
+target_action: target
+time_limit: truncate
+agent_updates: joint
+agent_batch: own
+preact_l2: 0.0
+out_init: null
+mi_coef: 1.0
+mi_reads: joint
+latent_corr: 0.0
+latent_hold: 1
+share_local_latent: false
+share_decoder: false
+latent_skip: 0.0
+ou_theta: 0.15
+ou_sigma: 0.2
+ou_corr: 0.0
+ou_sigma_end: null
+ou_anneal_steps: 0
+replay_float16: false
+eval_every: 10000
+eval_episodes: 10
+eval_latent: sample
+eval_modes: all
+mode_samples: 200
+log_every: 2000
+checkpoint_every: 50000
+checkpoint_replay: true
+replay_max_mb: 1024.0
+progress: false
+versions:
+  fle: 0.1.0
+  torch: 2.13.0+cpu
+  pettingzoo: 1.27.0
+  gymnasium: 1.4.0
+  numpy: 2.4.6

@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from collect_sweep import provenance  # noqa: E402  (the sweeps' record of commit, machine, releases)
 from coordinated_summary import by_window  # noqa: E402  (the descriptive table along the run)
 
-from fle.analysis.runs import Run, mean_between  # noqa: E402
+from fle.analysis.runs import Run, at_last_eval, first_and_final, mean_between  # noqa: E402
 from fle.analysis.stats import adjust, compare, mean_se, welch_above  # noqa: E402
 from fle.analysis.tables import fmt, fmt_p  # noqa: E402
 from fle.runs import RunFolder, read_metrics  # noqa: E402
@@ -37,6 +37,7 @@ from fle.system import cpu_model  # noqa: E402
 
 FLE = [sys.executable, "-m", "fle"]
 CONTROL = "as_trained"  # the spec's arm with no change, every comparison's reference
+EVAL = "eval/return_mean"  # the evaluation's return: its rows are the evaluations
 
 
 def fail(message: str) -> None:
@@ -163,17 +164,16 @@ def run_values(spec: dict, path: Path) -> dict:
         fail(f"'{path}' is not complete at {last} env steps")
     r = as_run(path)
     start, end = window(spec)
-    rows = [x for x in r.rows if x.get("eval/return_mean")]
-    if not rows or int(float(rows[-1]["env_steps"])) != last:
+    if at_last_eval(r, "env_steps", EVAL) != last:
         fail(f"'{path}': its last evaluation is not at {last:,} env steps (the final evaluation the spec reads)")
-    values = {"captures_last": mean_between(r, "train/captures", start, end),
-              "first": float(rows[0]["eval/return_mean"]), "final": float(rows[-1]["eval/return_mean"]),
+    (first,), (final,) = first_and_final([r], EVAL)
+    values = {"captures_last": mean_between(r, "train/captures", start, end), "first": first, "final": final,
+              # Waterworld's joint captures, which the learning rule reads (NaN where not logged)
+              "final_captures": at_last_eval(r, "eval/captures", EVAL),
               "explore_corr_last": mean_between(r, "explore/corr", start, end),
               "explore_std_last": mean_between(r, "explore/action_std", start, end)}
-    if rows[-1].get("eval/captures"):  # Waterworld's joint captures, which the learning rule reads
-        values["final_captures"] = float(rows[-1]["eval/captures"])
-    if rows[-1].get("eval_mean/return_mean"):  # FLE's evaluation at z_g = mu, descriptive
-        values["final_mean"] = float(rows[-1]["eval_mean/return_mean"])
+    if not math.isnan(mean := at_last_eval(r, "eval_mean/return_mean", EVAL)):  # FLE at z_g = mu, descriptive
+        values["final_mean"] = mean
     if "first_window" in spec:
         values["captures_first"] = mean_between(r, "train/captures", 0, int(spec["first_window"]))
     return values
@@ -213,7 +213,7 @@ def learns(spec: dict, data: dict) -> dict | None:
         return None
     d = data[rule["arm"]]
     seeds = spec["base"]["seeds"]
-    if any("final_captures" not in d[s] for s in seeds):
+    if any(math.isnan(d[s]["final_captures"]) for s in seeds):
         fail(f"learns: arm '{rule['arm']}' logs no eval/captures (the rule counts joint captures: a Waterworld run)")
     final, first = [d[s]["final"] for s in seeds], [d[s]["first"] for s in seeds]
     p = welch_above(final, first)
